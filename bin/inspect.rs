@@ -1,0 +1,48 @@
+//! `inspect FILE`: summary of a precompute file or weights; `--verify`, `--export DIR` (.npy),
+//! `--png DIR` (pictures on the UV layout); `--import-to OUT` converts weights.
+use clap::Parser;
+use std::path::PathBuf;
+use surftex::weights::Arch;
+
+#[derive(Parser)]
+#[command(about = "Summarize, verify, export or convert a surftex artifact")]
+struct Args {
+    /// A precompute file, native weights (.safetensors), or weights to import.
+    file: PathBuf,
+    /// Re-hash the payload and compare with the stored hash.
+    #[arg(long)]
+    verify: bool,
+    /// Write NumPy .npy arrays of a precompute file into DIR.
+    #[arg(long, value_name = "DIR")]
+    export: Option<PathBuf>,
+    /// Write debug pictures on the UV layout into DIR.
+    #[arg(long, value_name = "DIR")]
+    png: Option<PathBuf>,
+    /// Import weights (ONNX, PyTorch .pth/.pt, timm .safetensors, Keras .h5) into OUT.
+    #[arg(long, value_name = "OUT")]
+    import_to: Option<PathBuf>,
+    /// Architecture of imported weights when the file does not say (vgg16, vgg19).
+    #[arg(long, value_parser = parse_arch)]
+    arch: Option<Arch>,
+}
+
+fn parse_arch(s: &str) -> Result<Arch, String> {
+    match s {
+        "vgg16" => Ok(Arch::Vgg16),
+        "vgg19" => Ok(Arch::Vgg19),
+        _ => Err(format!("unknown architecture {s:?} (vgg16, vgg19)")),
+    }
+}
+
+fn main() {
+    let a = Args::parse();
+    let req = surftex::inspect::Request {
+        file: a.file,
+        verify: a.verify,
+        export: a.export,
+        png: a.png,
+        import_to: a.import_to,
+        arch: a.arch,
+    };
+    surftex::cli::run("inspect", move || surftex::inspect::run(&req));
+}

@@ -1,0 +1,70 @@
+//! `inspect`: one entry point for every artifact. It sniffs the file and hands it to the stage
+//! that owns the format: precompute files (by magic), weights (safetensors), or imports weights
+//! from another format with `--import-to`.
+
+use crate::error::{Error, Result};
+use crate::precompute::{self, InspectOptions};
+use crate::weights::{self, Arch};
+use std::io::Read;
+use std::path::{Path, PathBuf};
+
+/// Everything `inspect` can be asked.
+#[derive(Clone, Debug, Default)]
+pub struct Request {
+    pub file: PathBuf,
+    pub verify: bool,
+    pub export: Option<PathBuf>,
+    pub png: Option<PathBuf>,
+    /// Import the weights in `file` into this native safetensors file.
+    pub import_to: Option<PathBuf>,
+    pub arch: Option<Arch>,
+}
+
+pub fn run(req: &Request) -> Result<serde_json::Value> {
+    if let Some(dst) = &req.import_to {
+        return weights::import(&req.file, dst, req.arch);
+    }
+    match sniff(&req.file)? {
+        Kind::Precompute => precompute::inspect(
+            &req.file,
+            &InspectOptions { verify: req.verify, export: req.export.clone(), png: req.png.clone() },
+        ),
+        Kind::Safetensors => weights::describe(&req.file),
+        Kind::Unknown => Err(Error::input(
+            &req.file,
+            "not a surftex precompute file or safetensors weights (to convert ONNX/PyTorch/Keras \
+             weights use `inspect FILE --import-to OUT.safetensors`)",
+        )),
+    }
+}
+
+enum Kind {
+    Precompute,
+    Safetensors,
+    Unknown,
+}
+
+fn sniff(path: &Path) -> Result<Kind> {
+    let mut f = std::fs::File::open(path).map_err(|e| Error::input(path, format!("cannot open: {e}")))?;
+    let mut head = [0u8; 9];
+    let n = read_up_to(&mut f, &mut head).map_err(|e| Error::io(path, e))?;
+    if n >= 8 && &head[..8] == precompute::MAGIC {
+        return Ok(Kind::Precompute);
+    }
+    // safetensors: u64 little-endian header length, then a JSON object.
+    if n == 9 && head[8] == b'{' {
+        return Ok(Kind::Safetensors);
+    }
+    Ok(Kind::Unknown)
+}
+
+fn read_up_to(f: &mut impl Read, buf: &mut [u8]) -> std::io::Result<usize> {
+    let mut n = 0;
+    while n < buf.len() {
+        match f.read(&mut buf[n..])? {
+            0 => break,
+            k => n += k,
+        }
+    }
+    Ok(n)
+}
