@@ -9,3 +9,6 @@ build:
 
 test: build
 	$(CARGO) test --release
+
+# Each stage keeps its targets (benchmarks, set-up) in mk/<stage>.mk.
+include $(sort $(wildcard mk/*.mk))
