@@ -4,11 +4,77 @@
 //! Loaders (`obj`, `gltf`) produce a [`Mesh`] already cleaned by [`weld::clean`]: positions
 //! welded, degenerate faces and unreferenced vertices dropped (see that module for the rule).
 
+pub mod export;
+pub mod gltf;
+pub mod obj;
+pub mod raster;
 pub mod topology;
+pub mod weld;
 
 pub use topology::{EdgeLink, Topology};
+pub use weld::{LoadReport, RawMesh};
 
+use crate::error::{Error, Result};
 use glam::{DVec2, DVec3};
+use std::path::Path;
+
+/// Input formats the loaders read.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    Obj,
+    Gltf,
+}
+
+impl Format {
+    /// From the extension (`.obj`, `.gltf`, `.glb`, any case); otherwise sniffed from the bytes
+    /// (GLB magic or a JSON object means glTF, anything else is tried as OBJ).
+    pub fn detect(path: &Path, bytes: &[u8]) -> Format {
+        let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
+        match ext.as_deref() {
+            Some("obj") => Format::Obj,
+            Some("gltf") | Some("glb") => Format::Gltf,
+            _ => {
+                let head = bytes.iter().copied().find(|b| !b.is_ascii_whitespace());
+                if bytes.starts_with(b"glTF") || head == Some(b'{') {
+                    Format::Gltf
+                } else {
+                    Format::Obj
+                }
+            }
+        }
+    }
+}
+
+/// Load and clean a mesh file (OBJ, glTF or GLB). See [`load_with_report`].
+pub fn load(path: &Path) -> Result<Mesh> {
+    load_with_report(path).map(|(m, _)| m)
+}
+
+/// Load a mesh file and clean it ([`weld::clean`]); the report says what cleaning did.
+/// Every failure is an [`Error::input`] naming `path`.
+pub fn load_with_report(path: &Path) -> Result<(Mesh, LoadReport)> {
+    let bytes = std::fs::read(path).map_err(|e| Error::input(path, format!("cannot read mesh: {e}")))?;
+    let base = path.parent().map(|p| if p.as_os_str().is_empty() { Path::new(".") } else { p });
+    parse_bytes(&bytes, path, Format::detect(path, &bytes), base)
+}
+
+/// Parse and clean mesh bytes of a known format. `base` resolves a `.gltf`'s external buffers.
+pub fn parse_bytes(bytes: &[u8], path: &Path, format: Format, base: Option<&Path>) -> Result<(Mesh, LoadReport)> {
+    if bytes.iter().all(|b| b.is_ascii_whitespace()) {
+        return Err(Error::input(path, "empty mesh: the file is empty"));
+    }
+    // The parsers are third-party code fed untrusted bytes: a panic inside one is a malformed
+    // file to us, reported as such rather than as an internal error.
+    let parsed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match format {
+        Format::Obj => obj::parse(bytes, path),
+        Format::Gltf => gltf::parse(bytes, path, base),
+    }));
+    let raw = match parsed {
+        Ok(r) => r?,
+        Err(_) => return Err(Error::input(path, "malformed mesh file (the parser gave up)")),
+    };
+    weld::clean(raw, path)
+}
 
 /// A triangle mesh. Positions are welded: two corners at the same point share one index, even
 /// across UV seams, so that adjacency follows the surface, not the UV layout.
