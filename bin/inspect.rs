@@ -2,7 +2,7 @@
 //! `--png DIR` (pictures on the UV layout); `--import-to OUT` converts weights.
 use clap::Parser;
 use std::path::PathBuf;
-use surftex::weights::Arch;
+use surftex::weights::{Arch, Preprocessing};
 
 #[derive(Parser)]
 #[command(about = "Summarize, verify, export or convert a surftex artifact")]
@@ -24,6 +24,19 @@ struct Args {
     /// Architecture of imported weights when the file does not say (vgg16, vgg19).
     #[arg(long, value_parser = parse_arch)]
     arch: Option<Arch>,
+    /// Preprocessing of imported weights (caffe-bgr, torch-rgb) when the importer's guess is wrong.
+    #[arg(long, value_parser = parse_preprocessing)]
+    preprocessing: Option<Preprocessing>,
+    /// Provenance written into imported weights' metadata.
+    #[arg(long)]
+    source: Option<String>,
+    /// Licence written into imported weights' metadata.
+    #[arg(long)]
+    license: Option<String>,
+}
+
+fn parse_preprocessing(s: &str) -> Result<Preprocessing, String> {
+    Preprocessing::parse(s).ok_or_else(|| format!("unknown preprocessing {s:?} (caffe-bgr, torch-rgb)"))
 }
 
 fn parse_arch(s: &str) -> Result<Arch, String> {
@@ -43,6 +56,9 @@ fn main() {
         png: a.png,
         import_to: a.import_to,
         arch: a.arch,
+        preprocessing: a.preprocessing,
+        source: a.source,
+        license: a.license,
     };
     surftex::cli::run("inspect", move || surftex::inspect::run(&req));
 }

@@ -4,7 +4,7 @@
 
 use crate::error::{Error, Result};
 use crate::precompute::{self, InspectOptions};
-use crate::weights::{self, Arch};
+use crate::weights::{self, Arch, ImportOptions, Preprocessing};
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
@@ -18,11 +18,22 @@ pub struct Request {
     /// Import the weights in `file` into this native safetensors file.
     pub import_to: Option<PathBuf>,
     pub arch: Option<Arch>,
+    /// Import options: preprocessing, provenance and licence written into the metadata.
+    pub preprocessing: Option<Preprocessing>,
+    pub source: Option<String>,
+    pub license: Option<String>,
 }
 
 pub fn run(req: &Request) -> Result<serde_json::Value> {
     if let Some(dst) = &req.import_to {
-        return weights::import(&req.file, dst, req.arch);
+        let opts = ImportOptions {
+            arch: req.arch,
+            preprocessing: req.preprocessing,
+            source: req.source.clone(),
+            license: req.license.clone(),
+            ..Default::default()
+        };
+        return weights::import_with(&req.file, dst, &opts);
     }
     match sniff(&req.file)? {
         Kind::Precompute => precompute::inspect(
