@@ -1,4 +1,7 @@
+//! `render`: headless views of a textured mesh (see `surftex::render`).
+use clap::Parser;
+
 fn main() {
-    eprintln!("render: not built yet");
-    std::process::exit(1);
+    let args = surftex::render::cli::Args::parse();
+    surftex::cli::run("render", move || surftex::render::cli::main(args))
 }
