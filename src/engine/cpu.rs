@@ -1,0 +1,194 @@
+//! The native CPU engine.
+//!
+//! A convolution is a loop over tiles of output rows: gather the tile's 3×3 neighbourhoods into
+//! a `rows × 9·cin` scratch buffer (per thread, a few MB), then one GEMM with the packed weights
+//! into the output rows, bias and ReLU. No full im2col matrix is ever built, whatever the level
+//! size. The backward pass to the input is the same loop over the *transposed* neighbourhoods:
+//! each source row gathers, per tap, the gradients of the rows that read it (weights included),
+//! then a GEMM with the per-tap transposed weights. Every output row is written by exactly one
+//! task, so there are no scatter races, and tile boundaries depend only on the shapes, so the
+//! result is bit-identical whatever the thread count.
+
+use super::domain::Domain;
+use super::gemm::matmul;
+use super::gram::{add_gradient, Gram};
+use super::network::{preprocess, preprocess_backward, Network, PackedConv, Stage};
+use super::{Engine, Loss};
+use crate::error::{Error, Result};
+use crate::tables::TAPS;
+use rayon::prelude::*;
+
+/// Rows per tile for a gathered row of `k` floats: about 4 MB of scratch, between 64 and 1024
+/// rows (a multiple of 16). Depends only on `k`, never on the thread count.
+fn tile_rows(k: usize) -> usize {
+    ((1usize << 20) / k.max(1)).clamp(64, 1024) / 16 * 16
+}
+
+/// The CPU engine of one network on one domain.
+pub struct CpuEngine<'a> {
+    net: &'a Network,
+    domain: Domain<'a>,
+}
+
+impl<'a> CpuEngine<'a> {
+    /// Fails (internal error) when the domain has fewer levels than the network needs; callers
+    /// check [`Network::levels_needed`] first to report the user's file.
+    pub fn new(net: &'a Network, domain: Domain<'a>) -> Result<Self> {
+        if domain.levels() < net.levels_needed() {
+            return Err(Error::Internal(format!(
+                "domain has {} levels, the network needs {}",
+                domain.levels(),
+                net.levels_needed()
+            )));
+        }
+        Ok(CpuEngine { net, domain })
+    }
+
+    pub fn network(&self) -> &Network {
+        self.net
+    }
+
+    fn out_level(stage: &Stage) -> usize {
+        match stage {
+            Stage::Conv { level, .. } => *level,
+            Stage::Pool { level, .. } => level + 1,
+        }
+    }
+
+    /// Run the forward pass; returns the Grams of the chosen layers and, if `keep`, every
+    /// stage's output (else only what the next stage needs is kept).
+    fn forward(&self, rgb: &[f32], keep: bool) -> Result<(Vec<Gram>, Vec<Vec<f32>>)> {
+        let n0 = self.domain.count(0);
+        if rgb.len() != n0 * 3 {
+            return Err(Error::Internal(format!("input has {} values, domain needs {}", rgb.len(), n0 * 3)));
+        }
+        let mut x = vec![0.0f32; n0 * 3];
+        preprocess(self.net.preprocessing, rgb, &mut x);
+        let mut acts: Vec<Vec<f32>> = Vec::new();
+        let mut grams = Vec::with_capacity(self.net.chosen.len());
+        let mut cur = x;
+        for i in 0..self.net.depth() {
+            let stage = &self.net.stages[i];
+            let input: &[f32] = if keep && i > 0 { &acts[i - 1] } else { &cur };
+            let out = match stage {
+                Stage::Conv { level, conv } => self.conv_forward(*level, input, conv),
+                Stage::Pool { level, channels } => {
+                    let mut y = vec![0.0f32; self.domain.count(level + 1) * channels];
+                    self.domain.pool_forward(*level, input, *channels, &mut y);
+                    y
+                }
+            };
+            if self.net.chosen.binary_search(&i).is_ok() {
+                let n = self.domain.count(Self::out_level(stage));
+                grams.push(Gram::of(&out, n, self.net.channels(i)));
+            }
+            if keep {
+                acts.push(out);
+            } else {
+                cur = out;
+            }
+        }
+        Ok((grams, acts))
+    }
+
+    fn conv_forward(&self, level: usize, x: &[f32], conv: &PackedConv) -> Vec<f32> {
+        let (cin, cout) = (conv.cin, conv.cout);
+        let n = self.domain.count(level);
+        let k = TAPS * cin;
+        let rows = tile_rows(k);
+        let mut y = vec![0.0f32; n * cout];
+        y.par_chunks_mut(rows * cout).enumerate().for_each_init(Vec::new, |scratch: &mut Vec<f32>, (ti, yc)| {
+            let m = yc.len() / cout;
+            if scratch.len() < m * k {
+                scratch.resize(m * k, 0.0);
+            }
+            let a = &mut scratch[..m * k];
+            self.domain.gather_forward(level, x, cin, ti * rows, a);
+            for row in yc.chunks_exact_mut(cout) {
+                row.copy_from_slice(&conv.bias);
+            }
+            matmul(m, cout, k, a, &conv.forward, yc, true);
+            for v in yc.iter_mut() {
+                *v = v.max(0.0);
+            }
+        });
+        y
+    }
+
+    /// d/d(input) of a conv layer from `dz` = d/d(pre-activation) (`n × cout`).
+    fn conv_backward(&self, level: usize, dz: &[f32], conv: &PackedConv) -> Vec<f32> {
+        let (cin, cout) = (conv.cin, conv.cout);
+        let n = self.domain.count(level);
+        let k = TAPS * cout;
+        let rows = tile_rows(k);
+        let mut dx = vec![0.0f32; n * cin];
+        dx.par_chunks_mut(rows * cin).enumerate().for_each_init(Vec::new, |scratch: &mut Vec<f32>, (ti, dc)| {
+            let m = dc.len() / cin;
+            if scratch.len() < m * k {
+                scratch.resize(m * k, 0.0);
+            }
+            let b = &mut scratch[..m * k];
+            self.domain.gather_backward(level, dz, cout, ti * rows, b);
+            matmul(m, cin, k, b, &conv.backward, dc, false);
+        });
+        dx
+    }
+}
+
+impl Engine for CpuEngine<'_> {
+    fn locations(&self) -> usize {
+        self.domain.count(0)
+    }
+
+    fn grams(&mut self, rgb: &[f32]) -> Result<Vec<Gram>> {
+        Ok(self.forward(rgb, false)?.0)
+    }
+
+    fn loss_grad(&mut self, rgb: &[f32], targets: &[Gram], grad: &mut [f32]) -> Result<Loss> {
+        let net = self.net;
+        if targets.len() != net.chosen.len()
+            || targets.iter().zip(&net.chosen).any(|(t, &i)| t.channels != net.channels(i))
+        {
+            return Err(Error::Internal("target Grams do not match the network's layer set".into()));
+        }
+        let (grams, mut acts) = self.forward(rgb, true)?;
+        let layers = net.chosen.len() as f64;
+        let per_layer: Vec<f64> = grams.iter().zip(targets).map(|(g, t)| g.mse(t) / layers).collect();
+        let total = per_layer.iter().sum();
+
+        // Backward, deepest stage first; activations are dropped as soon as they are used so
+        // the peak is the forward's.
+        let mut g: Option<Vec<f32>> = None;
+        let mut next = net.chosen.len();
+        for i in (0..net.depth()).rev() {
+            let f = acts.pop().expect("one activation per stage");
+            let stage = &net.stages[i];
+            let (n, c) = (self.domain.count(Self::out_level(stage)), net.channels(i));
+            let mut gi = g.take().unwrap_or_else(|| vec![0.0f32; n * c]);
+            if next > 0 && net.chosen[next - 1] == i {
+                next -= 1;
+                add_gradient(&f, n, c, &grams[next], &targets[next], 1.0 / layers, &mut gi);
+            }
+            g = Some(match stage {
+                Stage::Conv { level, conv } => {
+                    gi.par_iter_mut().zip(f.par_iter()).for_each(|(d, &y)| {
+                        if y <= 0.0 {
+                            *d = 0.0;
+                        }
+                    });
+                    drop(f);
+                    self.conv_backward(*level, &gi, conv)
+                }
+                Stage::Pool { level, channels } => {
+                    drop(f);
+                    let mut dx = vec![0.0f32; self.domain.count(*level) * channels];
+                    self.domain.pool_backward(*level, &gi, *channels, &mut dx);
+                    dx
+                }
+            });
+        }
+        let dx = g.expect("at least one stage");
+        preprocess_backward(net.preprocessing, &dx, &mut grad[..dx.len()]);
+        Ok(Loss { total, per_layer })
+    }
+}

@@ -1,0 +1,255 @@
+//! Where a network runs. A [`Domain`] knows, per level, how many locations there are, how to
+//! gather a tile of 3×3 neighbourhoods (forward) and of transposed neighbourhoods (backward),
+//! and how to pool to the next level and back. The engine does the arithmetic; the domain only
+//! moves rows.
+//!
+//! Gathered tiles are row-major `rows × (TAPS · channels)`, tap-major inside a row: entry
+//! `(r, t·C + c)` is channel c of tap t of location `r0 + r`. Taps follow the 3×3 kernel's
+//! row-major (dy, dx) order, so tap t pairs with weight `w[o, i, t / 3, t % 3]`.
+
+use crate::tables::{SurfaceTables, TAPS};
+
+/// A network's domain: the surface tables, or a dense `width × height` image.
+#[derive(Clone, Debug)]
+pub enum Domain<'a> {
+    Surface(SurfaceTables<'a>),
+    /// A dense image, row-major pixels (index y·width + x); each pooling halves both sides
+    /// (rounding down, as 2×2 average pooling does).
+    Grid { width: usize, height: usize },
+}
+
+impl Domain<'_> {
+    /// Levels available (a network with p poolings needs p+1).
+    pub fn levels(&self) -> usize {
+        match self {
+            Domain::Surface(t) => t.levels.len(),
+            Domain::Grid { width, height } => {
+                let (mut w, mut h, mut l) = (*width, *height, 0);
+                while w >= 1 && h >= 1 {
+                    l += 1;
+                    w /= 2;
+                    h /= 2;
+                }
+                l
+            }
+        }
+    }
+
+    /// Locations at `level`.
+    pub fn count(&self, level: usize) -> usize {
+        match self {
+            Domain::Surface(t) => t.levels[level].count,
+            Domain::Grid { .. } => {
+                let (w, h) = self.grid_size(level);
+                w * h
+            }
+        }
+    }
+
+    fn grid_size(&self, level: usize) -> (usize, usize) {
+        match self {
+            Domain::Grid { width, height } => (width >> level, height >> level),
+            Domain::Surface(_) => unreachable!("grid_size on a surface"),
+        }
+    }
+
+    /// Fill `out` with the forward neighbourhoods of locations `r0..r0 + out.len() / (9c)` of
+    /// the level-`level` features `x` (`count × c`).
+    pub fn gather_forward(&self, level: usize, x: &[f32], c: usize, r0: usize, out: &mut [f32]) {
+        let rows = out.len() / (TAPS * c);
+        match self {
+            Domain::Surface(t) => {
+                let lv = &t.levels[level];
+                let k = lv.corners;
+                for r in 0..rows {
+                    let i = r0 + r;
+                    let orow = &mut out[r * TAPS * c..(r + 1) * TAPS * c];
+                    for tap in 0..TAPS {
+                        let dst = &mut orow[tap * c..(tap + 1) * c];
+                        let base = (i * TAPS + tap) * k;
+                        let idx = &lv.tap_index[base..base + k];
+                        match lv.tap_weight {
+                            None => {
+                                let s = idx[0] as usize * c;
+                                dst.copy_from_slice(&x[s..s + c]);
+                                // Nearest levels have one corner by contract; more would be a
+                                // sum of unit weights.
+                                for &j in &idx[1..] {
+                                    let s = j as usize * c;
+                                    for (d, v) in dst.iter_mut().zip(&x[s..s + c]) {
+                                        *d += v;
+                                    }
+                                }
+                            }
+                            Some(w) => {
+                                let w = &w[base..base + k];
+                                if k == 4 {
+                                    let (a, b) = (idx[0] as usize * c, idx[1] as usize * c);
+                                    let (e, f) = (idx[2] as usize * c, idx[3] as usize * c);
+                                    let (xa, xb) = (&x[a..a + c], &x[b..b + c]);
+                                    let (xe, xf) = (&x[e..e + c], &x[f..f + c]);
+                                    for j in 0..c {
+                                        dst[j] = w[0] * xa[j] + w[1] * xb[j] + w[2] * xe[j] + w[3] * xf[j];
+                                    }
+                                } else {
+                                    dst.fill(0.0);
+                                    for (&j, &wj) in idx.iter().zip(w) {
+                                        let s = j as usize * c;
+                                        for (d, v) in dst.iter_mut().zip(&x[s..s + c]) {
+                                            *d += wj * v;
+                                        }
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            Domain::Grid { .. } => {
+                let (w, h) = self.grid_size(level);
+                for r in 0..rows {
+                    let i = r0 + r;
+                    let (px, py) = ((i % w) as isize, (i / w) as isize);
+                    let orow = &mut out[r * TAPS * c..(r + 1) * TAPS * c];
+                    for tap in 0..TAPS {
+                        let (dy, dx) = (tap as isize / 3 - 1, tap as isize % 3 - 1);
+                        let (nx, ny) = (px + dx, py + dy);
+                        let dst = &mut orow[tap * c..(tap + 1) * c];
+                        if nx >= 0 && ny >= 0 && (nx as usize) < w && (ny as usize) < h {
+                            let s = (ny as usize * w + nx as usize) * c;
+                            dst.copy_from_slice(&x[s..s + c]);
+                        } else {
+                            dst.fill(0.0);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// The transpose of [`Domain::gather_forward`]: for sources `r0..`, entry `(r, t·c + ch)` is
+    /// the weighted sum of `dz[target, ch]` over every (target, tap t) whose forward
+    /// neighbourhood reads that source. Then `dX = tile · Wᵀ`-per-tap is the exact gradient.
+    pub fn gather_backward(&self, level: usize, dz: &[f32], c: usize, r0: usize, out: &mut [f32]) {
+        let rows = out.len() / (TAPS * c);
+        match self {
+            Domain::Surface(t) => {
+                let lv = &t.levels[level];
+                let k = lv.corners;
+                out.fill(0.0);
+                for r in 0..rows {
+                    let s = r0 + r;
+                    let orow = &mut out[r * TAPS * c..(r + 1) * TAPS * c];
+                    let slots = &lv.back_slots[lv.back_offsets[s] as usize..lv.back_offsets[s + 1] as usize];
+                    for &slot in slots {
+                        let slot = slot as usize;
+                        let target = slot / (TAPS * k);
+                        let tap = (slot / k) % TAPS;
+                        let src = &dz[target * c..(target + 1) * c];
+                        let dst = &mut orow[tap * c..(tap + 1) * c];
+                        match lv.tap_weight {
+                            None => {
+                                for (d, v) in dst.iter_mut().zip(src) {
+                                    *d += v;
+                                }
+                            }
+                            Some(w) => {
+                                let wt = w[slot];
+                                for (d, v) in dst.iter_mut().zip(src) {
+                                    *d += wt * v;
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            Domain::Grid { .. } => {
+                let (w, h) = self.grid_size(level);
+                for r in 0..rows {
+                    let i = r0 + r;
+                    let (px, py) = ((i % w) as isize, (i / w) as isize);
+                    let orow = &mut out[r * TAPS * c..(r + 1) * TAPS * c];
+                    for tap in 0..TAPS {
+                        let (dy, dx) = (tap as isize / 3 - 1, tap as isize % 3 - 1);
+                        // Target p reads source p + (dx, dy) at this tap.
+                        let (tx, ty) = (px - dx, py - dy);
+                        let dst = &mut orow[tap * c..(tap + 1) * c];
+                        if tx >= 0 && ty >= 0 && (tx as usize) < w && (ty as usize) < h {
+                            let s = (ty as usize * w + tx as usize) * c;
+                            dst.copy_from_slice(&dz[s..s + c]);
+                        } else {
+                            dst.fill(0.0);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Average pooling from `level` to `level + 1`: `y` is `count(level+1) × c`.
+    pub fn pool_forward(&self, level: usize, x: &[f32], c: usize, y: &mut [f32]) {
+        use rayon::prelude::*;
+        match self {
+            Domain::Surface(t) => {
+                let p = &t.poolings[level];
+                y.par_chunks_mut(c).enumerate().for_each(|(g, yr)| {
+                    let m = &p.members[p.offsets[g] as usize..p.offsets[g + 1] as usize];
+                    yr.fill(0.0);
+                    for &i in m {
+                        for (d, v) in yr.iter_mut().zip(&x[i as usize * c..(i as usize + 1) * c]) {
+                            *d += v;
+                        }
+                    }
+                    let inv = 1.0 / m.len() as f32;
+                    yr.iter_mut().for_each(|v| *v *= inv);
+                });
+            }
+            Domain::Grid { .. } => {
+                let (w, _) = self.grid_size(level);
+                let (w2, _) = self.grid_size(level + 1);
+                y.par_chunks_mut(c).enumerate().for_each(|(g, yr)| {
+                    let (gx, gy) = (g % w2, g / w2);
+                    let at = |x0: usize, y0: usize| (y0 * w + x0) * c;
+                    let (a, b) = (at(2 * gx, 2 * gy), at(2 * gx + 1, 2 * gy));
+                    let (e, f) = (at(2 * gx, 2 * gy + 1), at(2 * gx + 1, 2 * gy + 1));
+                    for j in 0..c {
+                        yr[j] = 0.25 * (x[a + j] + x[b + j] + x[e + j] + x[f + j]);
+                    }
+                });
+            }
+        }
+    }
+
+    /// The gradient of [`Domain::pool_forward`]: `dx` (`count(level) × c`) from `dy`.
+    pub fn pool_backward(&self, level: usize, dy: &[f32], c: usize, dx: &mut [f32]) {
+        use rayon::prelude::*;
+        match self {
+            Domain::Surface(t) => {
+                let p = &t.poolings[level];
+                dx.par_chunks_mut(c).enumerate().for_each(|(i, dr)| {
+                    let g = p.group_of[i] as usize;
+                    let inv = 1.0 / (p.offsets[g + 1] - p.offsets[g]) as f32;
+                    for (d, v) in dr.iter_mut().zip(&dy[g * c..(g + 1) * c]) {
+                        *d = inv * v;
+                    }
+                });
+            }
+            Domain::Grid { .. } => {
+                let (w, _) = self.grid_size(level);
+                let (w2, h2) = self.grid_size(level + 1);
+                dx.par_chunks_mut(c).enumerate().for_each(|(i, dr)| {
+                    let (gx, gy) = ((i % w) / 2, (i / w) / 2);
+                    if gx < w2 && gy < h2 {
+                        let g = gy * w2 + gx;
+                        for (d, v) in dr.iter_mut().zip(&dy[g * c..(g + 1) * c]) {
+                            *d = 0.25 * v;
+                        }
+                    } else {
+                        // Rows and columns that 2×2 pooling drops (odd sizes) get no gradient.
+                        dr.fill(0.0);
+                    }
+                });
+            }
+        }
+    }
+}

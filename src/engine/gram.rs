@@ -1,0 +1,59 @@
+//! Gram matrices (FᵀF / locations), the style loss and its gradient w.r.t. the features.
+//!
+//! Reductions over locations are split into fixed-size chunks whose partial Grams are summed in
+//! chunk order, so the result is parallel and identical whatever the thread count.
+
+use super::gemm;
+use rayon::prelude::*;
+
+/// Rows per partial Gram. Fixed, so that the reduction order never depends on threads.
+const CHUNK: usize = 4096;
+
+/// A C×C Gram matrix, normalized by the number of locations.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Gram {
+    pub channels: usize,
+    pub data: Vec<f32>,
+}
+
+impl Gram {
+    /// Gram of features `f` (`n × c` row-major).
+    pub fn of(f: &[f32], n: usize, c: usize) -> Gram {
+        let chunks = n.div_ceil(CHUNK).max(1);
+        let partials: Vec<Vec<f32>> = (0..chunks)
+            .into_par_iter()
+            .map(|k| {
+                let (r0, r1) = (k * CHUNK, ((k + 1) * CHUNK).min(n));
+                let mut g = vec![0.0f32; c * c];
+                gemm::gram(c, r1 - r0, &f[r0 * c..r1 * c], &mut g);
+                g
+            })
+            .collect();
+        let mut data = vec![0.0f64; c * c];
+        for p in &partials {
+            for (d, v) in data.iter_mut().zip(p) {
+                *d += *v as f64;
+            }
+        }
+        let inv = 1.0 / n.max(1) as f64;
+        Gram { channels: c, data: data.into_iter().map(|v| (v * inv) as f32).collect() }
+    }
+
+    /// mean((self − target)²) over the C² entries.
+    pub fn mse(&self, target: &Gram) -> f64 {
+        let s: f64 = self.data.iter().zip(&target.data).map(|(a, b)| ((a - b) as f64).powi(2)).sum();
+        s / self.data.len().max(1) as f64
+    }
+}
+
+/// Add to `df` (`n × c`) the gradient of `scale · mean((G − T)²)` w.r.t. the features `f`,
+/// where G = FᵀF/n: `df += f · (4·scale / (c²·n)) (G − T)` (G − T is symmetric).
+pub fn add_gradient(f: &[f32], n: usize, c: usize, g: &Gram, t: &Gram, scale: f64, df: &mut [f32]) {
+    let coef = 4.0 * scale / ((c * c) as f64 * n.max(1) as f64);
+    let d: Vec<f32> = g.data.iter().zip(&t.data).map(|(a, b)| ((a - b) as f64 * coef) as f32).collect();
+    let rows = 1024;
+    df[..n * c].par_chunks_mut(rows * c).zip(f[..n * c].par_chunks(rows * c)).for_each(|(dst, src)| {
+        let m = src.len() / c;
+        gemm::matmul(m, c, c, src, &d, dst, true);
+    });
+}

@@ -1,0 +1,1 @@
+//! synth: the optimization loop and its outputs.
