@@ -208,16 +208,18 @@ pub fn load_obj(path: &Path) -> Result<Scene> {
         for k in 0..nv {
             let p = &mesh.positions[3 * k..3 * k + 3];
             let normal = if mesh.normals.len() == nv * 3 {
-                Vec3::from_slice(&mesh.normals[3 * k..3 * k + 3]).normalize_or_zero().to_array()
+                Vec3::new(mesh.normals[3 * k] as f32, mesh.normals[3 * k + 1] as f32, mesh.normals[3 * k + 2] as f32)
+                    .normalize_or_zero()
+                    .to_array()
             } else {
                 [0.0; 3]
             };
             let uv = if mesh.texcoords.len() == nv * 2 {
-                [mesh.texcoords[2 * k], mesh.texcoords[2 * k + 1]]
+                [mesh.texcoords[2 * k] as f32, mesh.texcoords[2 * k + 1] as f32]
             } else {
                 [0.0; 2]
             };
-            scene.vertices.push(Vertex { position: [p[0], p[1], p[2]], normal, uv });
+            scene.vertices.push(Vertex { position: [p[0] as f32, p[1] as f32, p[2] as f32], normal, uv });
         }
         scene.indices.extend(mesh.indices.iter().map(|&i| i + base));
     }
