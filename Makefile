@@ -49,6 +49,12 @@ $(BIN)/.built: $(SOURCES)
 	$(CARGO) build --release --bins
 	@touch $@
 
+# The default weights come from `make weights` (mk/weights.mk); other weights are the user's.
+ifeq ($(WEIGHTS),$(CACHE)/weights/vgg16-imagenet.safetensors)
+$(WEIGHTS):
+	$(MAKE) --no-print-directory weights WEIGHTS_DIR=$(CACHE)/weights
+endif
+
 test: build $(WEIGHTS) vulkan
 	$(CARGO) test --release
 
