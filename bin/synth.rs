@@ -1,4 +1,7 @@
+//! `synth`: optimize a texture for a precomputed mesh (see `surftex::synth`).
+use clap::Parser;
+
 fn main() {
-    eprintln!("synth: not built yet");
-    std::process::exit(1);
+    let args = surftex::synth::cli::Args::parse();
+    surftex::cli::run("synth", move || surftex::synth::cli::main(args))
 }

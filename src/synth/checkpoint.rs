@@ -1,0 +1,88 @@
+//! The optimization state that `--resume` continues from, as safetensors: the texels, Adam's
+//! moments, the loss history, and in the metadata the step count and a fingerprint of
+//! everything the run depends on (a checkpoint of another run is refused, not mixed in).
+
+use super::adam::Adam;
+use crate::error::{Error, Result};
+use safetensors::{tensor::TensorView, Dtype, SafeTensors};
+use std::collections::HashMap;
+use std::path::Path;
+
+pub const FORMAT: &str = "surftex-synth-checkpoint-1";
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Checkpoint {
+    /// Steps done.
+    pub step: usize,
+    pub texels: Vec<f32>,
+    pub adam: Adam,
+    pub losses: Vec<f64>,
+    /// Hash of the inputs and settings that must match to resume.
+    pub fingerprint: String,
+}
+
+fn f32_bytes(v: &[f32]) -> &[u8] {
+    bytemuck::cast_slice(v)
+}
+
+impl Checkpoint {
+    pub fn to_bytes(&self) -> Result<Vec<u8>> {
+        let n = self.texels.len();
+        let losses: Vec<u8> = self.losses.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let views = vec![
+            ("texels", TensorView::new(Dtype::F32, vec![n], f32_bytes(&self.texels))),
+            ("adam_m", TensorView::new(Dtype::F32, vec![n], f32_bytes(&self.adam.m))),
+            ("adam_v", TensorView::new(Dtype::F32, vec![n], f32_bytes(&self.adam.v))),
+            ("losses", TensorView::new(Dtype::F64, vec![self.losses.len()], &losses)),
+        ];
+        let views: Vec<(&str, TensorView)> = views
+            .into_iter()
+            .map(|(k, v)| v.map(|v| (k, v)))
+            .collect::<std::result::Result<_, _>>()
+            .map_err(|e| Error::Internal(format!("checkpoint: {e}")))?;
+        let mut meta = HashMap::new();
+        meta.insert("format".to_string(), FORMAT.to_string());
+        meta.insert("step".to_string(), self.step.to_string());
+        meta.insert("adam_t".to_string(), self.adam.t.to_string());
+        meta.insert("fingerprint".to_string(), self.fingerprint.clone());
+        safetensors::serialize(views, Some(meta)).map_err(|e| Error::Internal(format!("checkpoint: {e}")))
+    }
+
+    pub fn read(path: &Path) -> Result<Checkpoint> {
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        let bad = |m: String| Error::input(path, format!("not a usable synth checkpoint: {m}"));
+        let (_, header) = SafeTensors::read_metadata(&bytes).map_err(|e| bad(e.to_string()))?;
+        let meta = header.metadata().clone().unwrap_or_default();
+        if meta.get("format").map(String::as_str) != Some(FORMAT) {
+            return Err(bad(format!("format is not {FORMAT}")));
+        }
+        let num = |k: &str| -> Result<u64> {
+            meta.get(k).and_then(|v| v.parse().ok()).ok_or_else(|| bad(format!("missing {k}")))
+        };
+        let st = SafeTensors::deserialize(&bytes).map_err(|e| bad(e.to_string()))?;
+        let f32s = |k: &str| -> Result<Vec<f32>> {
+            let t = st.tensor(k).map_err(|e| bad(e.to_string()))?;
+            if t.dtype() != Dtype::F32 {
+                return Err(bad(format!("{k} is not f32")));
+            }
+            Ok(t.data().chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
+        };
+        let texels = f32s("texels")?;
+        let (m, v) = (f32s("adam_m")?, f32s("adam_v")?);
+        let lt = st.tensor("losses").map_err(|e| bad(e.to_string()))?;
+        if lt.dtype() != Dtype::F64 {
+            return Err(bad("losses is not f64".into()));
+        }
+        let losses: Vec<f64> = lt.data().chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap())).collect();
+        let step = num("step")? as usize;
+        if m.len() != texels.len() || v.len() != texels.len() || losses.len() != step {
+            return Err(bad("inconsistent sizes".into()));
+        }
+        let mut adam = Adam::new(texels.len());
+        adam.m = m;
+        adam.v = v;
+        adam.t = num("adam_t")?;
+        let fingerprint = meta.get("fingerprint").cloned().ok_or_else(|| bad("missing fingerprint".into()))?;
+        Ok(Checkpoint { step, texels, adam, losses, fingerprint })
+    }
+}
