@@ -75,6 +75,12 @@ impl<'a> CpuEngine<'a> {
         self.net
     }
 
+    /// Every stage's output (`count × channels` of its level) up to the deepest chosen layer,
+    /// in stage order: for tests and inspection.
+    pub fn features(&self, rgb: &[f32]) -> Result<Vec<Vec<f32>>> {
+        Ok(self.forward(rgb, true)?.1)
+    }
+
     fn out_level(stage: &Stage) -> usize {
         match stage {
             Stage::Conv { level, .. } => *level,

@@ -258,15 +258,14 @@ pub fn run(opts: &Options) -> Result<Outcome> {
     let png = image_io::png_bytes(&img)?;
     let texture = atomic::write_bytes(opts.out.join("texture.png"), &png)?;
     let exr = if opts.exr { Some(atomic::write_bytes(opts.out.join("texture.exr"), &image_io::exr_bytes(&img)?)?) } else { None };
-    let names = net.chosen_names();
+    // One row per step: the loss of the texture that step started from.
     let loss_csv = atomic::write_with(opts.out.join("loss.csv"), |w| {
         writeln!(w, "step,loss")?;
         for (i, l) in state.losses.iter().enumerate() {
             writeln!(w, "{i},{l:.9e}")?;
         }
-        writeln!(w, "{},{final_loss:.9e}", state.losses.len())
+        Ok(())
     })?;
-    let _ = names;
     let mut curve = state.losses.clone();
     curve.push(final_loss);
     let loss_png = atomic::write_bytes(opts.out.join("loss.png"), &plot::loss_png(&curve)?)?;
