@@ -15,9 +15,15 @@ use glam::DVec2;
 
 /// Call `texel(x, y)` for every texel of a `width`×`height` texture that the closed UV triangle
 /// `uv` touches (each texel once, rows top to bottom). Texels outside the texture are skipped.
-pub fn for_each_texel(uv: [DVec2; 3], width: u32, height: u32, mut texel: impl FnMut(u32, u32)) {
+pub fn for_each_texel(uv: [DVec2; 3], width: u32, height: u32, texel: impl FnMut(u32, u32)) {
     let (w, h) = (width as f64, height as f64);
-    let p = uv.map(|t| DVec2::new(t.x * w, (1.0 - t.y) * h));
+    for_each_texel_px(uv.map(|t| DVec2::new(t.x * w, (1.0 - t.y) * h)), width, height, texel)
+}
+
+/// [`for_each_texel`] for a triangle already in pixel coordinates (x right, y down, texel
+/// (x, y) is the square `[x, x+1] × [y, y+1]`).
+pub fn for_each_texel_px(p: [DVec2; 3], width: u32, height: u32, mut texel: impl FnMut(u32, u32)) {
+    let (w, h) = (width as f64, height as f64);
     if !p.iter().all(|q| q.is_finite()) || width == 0 || height == 0 {
         return;
     }

@@ -143,9 +143,11 @@ pub fn clean(raw: RawMesh, path: &Path) -> Result<(Mesh, LoadReport)> {
             continue;
         }
         let [a, b, c] = w.map(|i| welded_positions[i as usize]);
-        let cross = (b - a).cross(c - a).length();
-        let longest = (b - a).length_squared().max((c - b).length_squared()).max((a - c).length_squared());
-        if !(cross > ZERO_AREA_REL * longest) {
+        // Scaled by the longest edge first, so tiny (or huge) coordinates neither underflow
+        // nor overflow the products.
+        let longest = (b - a).length().max((c - b).length()).max((a - c).length());
+        let rel = ((b - a) / longest).cross((c - a) / longest).length();
+        if !(rel > ZERO_AREA_REL) {
             report.zero_area_faces += 1;
             continue;
         }

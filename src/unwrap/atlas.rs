@@ -1,12 +1,13 @@
-//! Charting, parameterization and packing with xatlas, for one target resolution.
+//! Charting and parameterization with xatlas, then packing for one target resolution with
+//! [`super::pack`] (see there why not xatlas's packer).
 //!
-//! xatlas computes and parameterizes charts once; packing is then repeated while searching the
-//! largest texel density (`texelsPerUnit`) whose packing still fits one `N×N` atlas: xatlas's own
-//! estimate assumes 75 % utilisation and leaves space unused. Every try is checked with our
-//! coverage rule ([`crate::mesh::raster`]): no texel may be touched by two charts, and charts
-//! keep at least `padding` free texels between them.
+//! xatlas computes charts and parameterizes them; one quick xatlas packing (resizable atlas)
+//! gives each chart's parameterization as a similarity-transformed copy, which is all we take
+//! from it. Every packing is then checked with our coverage rule ([`crate::mesh::raster`]): no
+//! texel may be touched by two charts, and charts keep at least `padding` free texels apart.
 
 use super::ffi;
+use super::pack::{self, Chart};
 use crate::error::{Error, Result};
 use crate::mesh::{raster, Mesh};
 use glam::DVec2;
@@ -29,40 +30,31 @@ pub struct Packed {
     pub uv_triangles: Vec<[u32; 3]>,
     pub face_chart: Vec<u32>,
     pub charts: usize,
-    /// Texel density of the kept packing, in texels per world unit.
+    /// Texel density of the packing, in texels per world unit.
     pub texels_per_unit: f64,
-    /// Fraction of the atlas xatlas itself considers used (its own rasterization).
-    pub xatlas_utilization: f64,
-    /// Number of PackCharts calls made by the density search.
+    /// Packings tried by the density search.
     pub pack_tries: usize,
-    /// The xatlas padding that gave the requested gap.
-    pub xatlas_padding: u32,
     /// Faces xatlas left out of every chart (attached to a neighbour's chart, see below).
     pub unassigned_faces: usize,
-    /// Seconds spent inside xatlas (charts + parameterization, and packing).
-    pub seconds_charts: f64,
+    /// Faces split off their xatlas chart because their parameterization folded over it.
+    pub folded_faces: usize,
+    /// Seconds inside xatlas (charts, parameterization and its quick packing).
+    pub seconds_xatlas: f64,
+    /// Seconds packing (our packer).
     pub seconds_pack: f64,
-    /// Seconds spent checking packings with our rasterizer.
-    pub seconds_check: f64,
 }
 
-/// Result of one packing try read back from xatlas.
-struct Try {
-    ok: bool,
-    uvs: Vec<DVec2>,
-    uv_triangles: Vec<[u32; 3]>,
-    face_chart: Vec<u32>,
-    charts: usize,
-    tpu: f64,
-    util: f64,
-    unassigned: usize,
+/// Charts of a mesh as xatlas makes them: per face its chart and its corners' coordinates in
+/// the chart's (similarity-transformed) parameterization.
+pub struct XatlasCharts {
+    pub face_chart: Vec<u32>,
+    pub face_uv: Vec<[DVec2; 3]>,
+    pub charts: usize,
+    pub unassigned_faces: usize,
 }
 
-/// Chart, parameterize and pack `mesh` (positions and triangles; its own UVs are ignored).
-pub fn pack(mesh: &Mesh, params: PackParams) -> Result<Packed> {
-    if params.resolution < 8 {
-        return Err(Error::Internal("resolution below 8 texels".into()));
-    }
+/// Run xatlas's charting and parameterization on `mesh` (its own UVs are ignored).
+pub fn xatlas_charts(mesh: &Mesh) -> Result<XatlasCharts> {
     let positions: Vec<[f32; 3]> =
         mesh.positions.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect();
     let indices: Vec<u32> = mesh.triangles.iter().flatten().copied().collect();
@@ -81,7 +73,16 @@ pub fn pack(mesh: &Mesh, params: PackParams) -> Result<Packed> {
         indexFormat: ffi::INDEX_FORMAT_UINT32,
         faceIgnoreData: std::ptr::null(),
     };
-    let t0 = Instant::now();
+    // A quick packing into a resizable atlas: only the per-chart coordinates are used.
+    let quick = ffi::PackOptions {
+        attempts: 64,
+        texelsPerUnit: 0.0,
+        resolution: 0,
+        maxChartSize: 1 << 14,
+        blockAlign: false,
+        conservative: false,
+        padding: 0,
+    };
     // SAFETY: the atlas is live; decl points at buffers that outlive the call (xatlas copies
     // them). SetPrint(null) silences xatlas, which would otherwise printf warnings to stdout.
     unsafe {
@@ -92,116 +93,15 @@ pub fn pack(mesh: &Mesh, params: PackParams) -> Result<Packed> {
         }
         ffi::ComputeCharts(atlas.0, ffi::ChartOptions::default(), None, std::ptr::null_mut());
         ffi::ParameterizeCharts(atlas.0, None, None, std::ptr::null_mut());
+        ffi::PackCharts(atlas.0, quick, None, std::ptr::null_mut());
     }
-    let seconds_charts = t0.elapsed().as_secs_f64();
-
-    use std::cell::Cell;
-    let seconds_pack = Cell::new(0.0);
-    let seconds_check = Cell::new(0.0);
-    let tries_made = Cell::new(0usize);
-    let tries = || tries_made.get();
-    let run = |tpu: f32, pad: u32| -> Try {
-        let t = Instant::now();
-        let opts = ffi::PackOptions {
-            attempts: 4096,
-            texelsPerUnit: tpu,
-            resolution: params.resolution,
-            maxChartSize: params.resolution,
-            blockAlign: false,
-            conservative: true,
-            padding: pad,
-        };
-        // SAFETY: charts are computed and parameterized on this live atlas.
-        unsafe { ffi::PackCharts(atlas.0, opts, None, std::ptr::null_mut()) };
-        seconds_pack.set(seconds_pack.get() + t.elapsed().as_secs_f64());
-        tries_made.set(tries_made.get() + 1);
-        let t = Instant::now();
-        let r = read_back(mesh, atlas.0, params);
-        seconds_check.set(seconds_check.get() + t.elapsed().as_secs_f64());
-        r
-    };
-
-    // Find an xatlas padding that gives the requested gap at xatlas's own density estimate.
-    let mut pad = params.padding.div_ceil(2);
-    let mut first = run(0.0, pad);
-    let mut guard = 0;
-    while !first.ok && guard < 4 {
-        pad += 1;
-        guard += 1;
-        first = run(0.0, pad);
-    }
-    // xatlas's estimate may overflow one atlas; shrink until it fits.
-    let mut best: Option<Try>;
-    let mut lo;
-    let mut hi: Option<f64> = None;
-    if first.ok {
-        lo = first.tpu;
-        best = Some(first);
-    } else {
-        let mut tpu = first.tpu;
-        hi = Some(tpu);
-        loop {
-            tpu *= 0.9;
-            if tpu < 1e-12 || tries() > 60 {
-                return Err(Error::Internal("xatlas could not pack the charts into one atlas".into()));
-            }
-            let t = run(tpu as f32, pad);
-            if t.ok {
-                lo = tpu;
-                best = Some(t);
-                break;
-            }
-            hi = Some(tpu);
+    // SAFETY: after PackCharts the atlas holds `meshCount` (= 1) output meshes whose arrays
+    // have the stated lengths; everything is copied out before the atlas is destroyed.
+    let (out_vertices, out_indices, chart_indices) = unsafe {
+        let a = &*atlas.0;
+        if a.meshCount != 1 || a.meshes.is_null() {
+            return Err(Error::Internal("xatlas produced no output mesh".into()));
         }
-    }
-    // Grow the density while it fits, then bisect to 1 %.
-    const MAX_TRIES: usize = 14;
-    while hi.is_none() && tries() < MAX_TRIES {
-        let tpu = lo * 1.08;
-        let t = run(tpu as f32, pad);
-        if t.ok {
-            lo = tpu;
-            best = Some(t);
-        } else {
-            hi = Some(tpu);
-        }
-    }
-    while let Some(h) = hi {
-        if h / lo < 1.01 || tries() >= MAX_TRIES {
-            break;
-        }
-        let tpu = (lo * h).sqrt();
-        let t = run(tpu as f32, pad);
-        if t.ok {
-            lo = tpu;
-            best = Some(t);
-        } else {
-            hi = Some(tpu);
-        }
-    }
-    let best = best.expect("a fitting packing was found above");
-    Ok(Packed {
-        uvs: best.uvs,
-        uv_triangles: best.uv_triangles,
-        face_chart: best.face_chart,
-        charts: best.charts,
-        texels_per_unit: best.tpu,
-        xatlas_utilization: best.util,
-        pack_tries: tries(),
-        xatlas_padding: pad,
-        unassigned_faces: best.unassigned,
-        seconds_charts,
-        seconds_pack: seconds_pack.get(),
-        seconds_check: seconds_check.get(),
-    })
-}
-
-/// Read xatlas's output mesh, normalize UVs to [0,1]² with v up, and check the packing.
-fn read_back(mesh: &Mesh, atlas: *mut ffi::Atlas, params: PackParams) -> Try {
-    // SAFETY: after PackCharts the atlas holds `meshCount` output meshes whose arrays have the
-    // stated lengths; we copy everything out before the next xatlas call.
-    let (a, out_vertices, out_indices, charts) = unsafe {
-        let a = &*atlas;
         let m = &*a.meshes;
         let verts = std::slice::from_raw_parts(m.vertexArray, m.vertexCount as usize).to_vec();
         let idx = std::slice::from_raw_parts(m.indexArray, m.indexCount as usize).to_vec();
@@ -209,95 +109,140 @@ fn read_back(mesh: &Mesh, atlas: *mut ffi::Atlas, params: PackParams) -> Try {
             .iter()
             .map(|c| std::slice::from_raw_parts(c.indexArray, c.indexCount as usize).to_vec())
             .collect();
-        (
-            (a.atlasCount, a.width, a.height, a.texelsPerUnit, if a.atlasCount > 0 { *a.utilization } else { 0.0 }),
-            verts,
-            idx,
-            charts,
-        )
+        (verts, idx, charts)
     };
-    let (atlas_count, width, height, tpu, util) = a;
+    drop(atlas);
     let nf = mesh.triangles.len();
-    let mut fail = Try {
-        ok: false,
-        uvs: Vec::new(),
-        uv_triangles: Vec::new(),
-        face_chart: Vec::new(),
-        charts: charts.len(),
-        tpu: tpu as f64,
-        util: util as f64,
-        unassigned: 0,
-    };
-    if atlas_count != 1 || width == 0 || height == 0 || out_indices.len() != nf * 3 {
-        return fail;
+    if out_indices.len() != nf * 3 {
+        return Err(Error::Internal(format!("xatlas returned {} indices for {nf} faces", out_indices.len())));
     }
-    // Chart of each output vertex (xatlas output vertices belong to exactly one chart).
     let mut vertex_chart = vec![u32::MAX; out_vertices.len()];
-    for (c, idx) in charts.iter().enumerate() {
+    for (c, idx) in chart_indices.iter().enumerate() {
         for &i in idx {
             if let Some(slot) = vertex_chart.get_mut(i as usize) {
                 *slot = c as u32;
             }
         }
     }
-    let (w, h) = (width as f64, height as f64);
-    let mut uvs: Vec<DVec2> =
-        out_vertices.iter().map(|v| DVec2::new(v.uv[0] as f64 / w, 1.0 - v.uv[1] as f64 / h)).collect();
-    let mut uv_triangles: Vec<[u32; 3]> = out_indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
     let mut face_chart = vec![u32::MAX; nf];
+    let mut face_uv = vec![[DVec2::ZERO; 3]; nf];
     let mut unassigned = Vec::new();
-    for (f, t) in uv_triangles.iter().enumerate() {
-        let ok = t.iter().all(|&i| {
-            (i as usize) < out_vertices.len()
-                && out_vertices[i as usize].atlasIndex == 0
-                && vertex_chart[i as usize] != u32::MAX
-        });
-        if ok {
-            face_chart[f] = vertex_chart[t[0] as usize];
+    for f in 0..nf {
+        let t = [out_indices[3 * f], out_indices[3 * f + 1], out_indices[3 * f + 2]];
+        let charted = t.iter().all(|&i| (i as usize) < out_vertices.len() && vertex_chart[i as usize] != u32::MAX);
+        let chart = if charted { vertex_chart[t[0] as usize] } else { u32::MAX };
+        if charted && t.iter().all(|&i| vertex_chart[i as usize] == chart) {
+            face_chart[f] = chart;
+            face_uv[f] = t.map(|i| {
+                let v = out_vertices[i as usize];
+                DVec2::new(v.uv[0] as f64, v.uv[1] as f64)
+            });
         } else {
             unassigned.push(f);
         }
     }
-    // xatlas leaves faces it cannot chart (e.g. zero area in f32) out of the atlas with
-    // uv (0,0). Collapse each onto a UV point of an assigned face sharing one of its vertices,
-    // so it adds no footprint of its own; give up when it has no assigned neighbour.
+    // xatlas leaves faces it cannot chart (e.g. zero area in f32) out of every chart.
+    // Collapse each onto a UV point of a charted face sharing one of its vertices, so it adds
+    // no footprint of its own; give up when it has no charted neighbour.
     if !unassigned.is_empty() {
-        let mut vertex_uv: Vec<Option<(u32, u32)>> = vec![None; mesh.positions.len()];
+        let mut vertex_uv: Vec<Option<(DVec2, u32)>> = vec![None; mesh.positions.len()];
         for (f, t) in mesh.triangles.iter().enumerate() {
             if face_chart[f] != u32::MAX {
                 for c in 0..3 {
-                    vertex_uv[t[c] as usize].get_or_insert((uv_triangles[f][c], face_chart[f]));
+                    vertex_uv[t[c] as usize].get_or_insert((face_uv[f][c], face_chart[f]));
                 }
             }
         }
         for &f in &unassigned {
             let Some((uv, chart)) = mesh.triangles[f].iter().find_map(|&v| vertex_uv[v as usize]) else {
-                return fail;
+                return Err(Error::Internal(format!("xatlas left face {f} out of every chart")));
             };
-            uv_triangles[f] = [uv; 3];
+            face_uv[f] = [uv; 3];
             face_chart[f] = chart;
         }
     }
-    // Orientation: xatlas's second coordinate grows along atlas rows; choose the reading of it
-    // (v up or down) under which most of the surface keeps its winding, so tangent frames
-    // (T = +u, B = N × T = +v) are right-handed on most charts. Mirroring v maps the texel
-    // grid onto itself, so the packing is unchanged.
-    let mut signed = 0.0;
-    for t in &uv_triangles {
-        let [a, b, c] = t.map(|i| uvs[i as usize]);
-        signed += (b - a).perp_dot(c - a);
+    Ok(XatlasCharts { face_chart, face_uv, charts: chart_indices.len(), unassigned_faces: unassigned.len() })
+}
+
+/// Chart, parameterize and pack `mesh` for `params`.
+pub fn pack(mesh: &Mesh, params: PackParams) -> Result<Packed> {
+    let t0 = Instant::now();
+    let xc = xatlas_charts(mesh)?;
+    let seconds_xatlas = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
+    let mut faces_of: Vec<Vec<u32>> = vec![Vec::new(); xc.charts];
+    for (f, &c) in xc.face_chart.iter().enumerate() {
+        faces_of[c as usize].push(f as u32);
     }
-    if signed < 0.0 {
-        for uv in &mut uvs {
-            uv.y = 1.0 - uv.y;
+    // Charts that xatlas reported but that kept no face are dropped; renumber densely.
+    let mut charts = Vec::new();
+    let mut face_chart = vec![0u32; mesh.triangles.len()];
+    // A face whose parameterization is mirrored against the rest of its chart is a fold: its
+    // texels would also belong to the faces it folds over. Such faces become charts of their
+    // own, laid flat without distortion.
+    let mut folded = 0usize;
+    let mut singles: Vec<Vec<u32>> = Vec::new();
+    for faces in faces_of.iter_mut() {
+        let signed = |f: u32| {
+            let [a, b, c] = xc.face_uv[f as usize];
+            (b - a).perp_dot(c - a)
+        };
+        let total: f64 = faces.iter().map(|&f| signed(f)).sum();
+        let (keep, fold): (Vec<u32>, Vec<u32>) = faces.iter().partition(|&&f| signed(f) * total >= 0.0);
+        folded += fold.len();
+        *faces = keep;
+        singles.extend(fold.into_iter().map(|f| vec![f]));
+    }
+    let mut face_uv = xc.face_uv.clone();
+    for single in &singles {
+        let f = single[0] as usize;
+        let [a, b, c] = mesh.corners(f);
+        let (e1, e2) = (b - a, c - a);
+        let l1 = e1.length();
+        let x2 = DVec2::new(e2.dot(e1) / l1, e1.cross(e2).length() / l1);
+        face_uv[f] = [DVec2::ZERO, DVec2::new(l1, 0.0), x2];
+    }
+    faces_of.extend(singles);
+    for faces in faces_of.into_iter().filter(|f| !f.is_empty()) {
+        for &f in &faces {
+            face_chart[f as usize] = charts.len() as u32;
+        }
+        let uv = faces.iter().map(|&f| face_uv[f as usize]).collect();
+        charts.push(Chart::new(mesh, faces, uv));
+    }
+    let packing = pack::pack(mesh, &charts, params.resolution, params.padding)?;
+    // Corners of one chart that share a welded vertex share a UV index; seams split them.
+    let mut uvs = Vec::new();
+    let mut uv_triangles = vec![[0u32; 3]; mesh.triangles.len()];
+    // (A vertex where a chart touches itself keeps one UV per distinct position.)
+    let mut index: std::collections::HashMap<(u32, u32, [u64; 2]), u32> = Default::default();
+    for (f, t) in mesh.triangles.iter().enumerate() {
+        for c in 0..3 {
+            let q = packing.face_uvs[f][c];
+            let key = (face_chart[f], t[c], [q.x.to_bits(), q.y.to_bits()]);
+            let id = *index.entry(key).or_insert_with(|| {
+                uvs.push(packing.face_uvs[f][c]);
+                (uvs.len() - 1) as u32
+            });
+            uv_triangles[f][c] = id;
         }
     }
     let check = check_packing(&uvs, &uv_triangles, &face_chart, params.resolution, params.padding);
-    fail.unassigned = unassigned.len();
     if !check.ok() {
-        return fail;
+        return Err(Error::Internal(format!("packing failed its own check: {check:?}")));
     }
-    Try { ok: true, uvs, uv_triangles, face_chart, charts: charts.len(), tpu: tpu as f64, util: util as f64, unassigned: unassigned.len() }
+    Ok(Packed {
+        uvs,
+        uv_triangles,
+        face_chart,
+        charts: charts.len(),
+        texels_per_unit: packing.density,
+        pack_tries: packing.tries,
+        unassigned_faces: xc.unassigned_faces,
+        folded_faces: folded,
+        seconds_xatlas,
+        seconds_pack: t1.elapsed().as_secs_f64(),
+    })
 }
 
 /// What rasterizing the charts at the target resolution finds.

@@ -17,6 +17,7 @@
 pub mod atlas;
 pub mod entry;
 mod ffi;
+pub mod pack;
 pub mod report;
 
 pub use entry::{resolve, EntryInfo, UnwrapEntry};
@@ -92,10 +93,13 @@ pub struct Report {
     pub utilization: f64,
     /// UV area over [0,1]² area.
     pub uv_area_fraction: f64,
-    /// xatlas's own utilisation estimate (null for input UVs).
-    pub xatlas_utilization: Option<f64>,
     /// Texels per world unit of the packing (null for input UVs).
     pub texels_per_unit: Option<f64>,
+    /// Faces split off their xatlas chart because their parameterization folded (null for
+    /// input UVs).
+    pub folded_faces: Option<usize>,
+    /// Faces xatlas charted nowhere, collapsed onto a neighbour's UV (null for input UVs).
+    pub uncharted_faces: Option<usize>,
     pub packing: atlas::PackingCheck,
     pub distortion: report::Distortion,
     pub components: usize,
@@ -108,10 +112,11 @@ pub struct Report {
 pub struct Timings {
     pub total: f64,
     pub load: f64,
-    pub xatlas_charts: f64,
-    pub xatlas_pack: f64,
+    /// Inside xatlas (charting and parameterization).
+    pub xatlas: f64,
+    /// Our packing (density search, rasterization, checks).
+    pub pack: f64,
     pub pack_tries: usize,
-    pub check: f64,
     pub write: f64,
 }
 
@@ -238,8 +243,9 @@ pub fn build_report(key: &str, input: &Path, load: &LoadReport, u: &Unwrapped, o
         charts: u.charts,
         utilization,
         uv_area_fraction,
-        xatlas_utilization: u.packed.as_ref().map(|p| p.xatlas_utilization),
         texels_per_unit: u.packed.as_ref().map(|p| p.texels_per_unit),
+        folded_faces: u.packed.as_ref().map(|p| p.folded_faces),
+        uncharted_faces: u.packed.as_ref().map(|p| p.unassigned_faces),
         packing,
         distortion: report::distortion(&u.mesh),
         components: topo.components,
@@ -306,10 +312,9 @@ pub fn run(input: &Path, options: &UnwrapOptions, cache_root: &Path) -> Result<O
     let timings = Timings {
         total: t_start.elapsed().as_secs_f64(),
         load: t_load,
-        xatlas_charts: p.map_or(0.0, |p| p.seconds_charts),
-        xatlas_pack: p.map_or(0.0, |p| p.seconds_pack),
+        xatlas: p.map_or(0.0, |p| p.seconds_xatlas),
+        pack: p.map_or(0.0, |p| p.seconds_pack),
         pack_tries: p.map_or(0, |p| p.pack_tries),
-        check: p.map_or(0.0, |p| p.seconds_check),
         write: t_write,
     };
     Ok(Outcome { entry, report, reused: false, timings })

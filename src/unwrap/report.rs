@@ -6,7 +6,9 @@
 //! (so a uniform scale is no distortion). Figures are weighted by surface area:
 //! - area distortion: `max(σ₁σ₂, 1/(σ₁σ₂))` (1 = equal-area),
 //! - angle distortion: `σ₁/σ₂` (1 = conformal),
-//! - L² stretch (Sander et al. 2001): `sqrt(Σ A·(σ₁²+σ₂²)/2 / Σ A)` (1 = isometric).
+//! - L² stretch (Sander et al. 2001) of the texture→surface map, whose singular values are
+//!   1/σ₂ ≥ 1/σ₁: `sqrt(Σ A·(σ₁⁻²+σ₂⁻²)/2 / Σ A)` (1 = isometric; it grows where texels are
+//!   stretched over much surface, which is what a texture shows as blur).
 
 use crate::mesh::Mesh;
 use glam::{DVec2, DVec3};
@@ -110,7 +112,7 @@ pub fn distortion(mesh: &Mesh) -> Distortion {
                 let ar = s1 * s2;
                 areas.push((ar.max(1.0 / ar), w));
                 angles.push((s1 / s2, w));
-                stretch += w * (s1 * s1 + s2 * s2) / 2.0;
+                stretch += w * (1.0 / (s1 * s1) + 1.0 / (s2 * s2)) / 2.0;
                 if det * majority < 0.0 {
                     out.flipped_faces += 1;
                 }
