@@ -1,11 +1,40 @@
 //! precompute: the surface-CNN tables of one (unwrapped mesh, resolution), in one mmap-able,
-//! content-addressed file. (Being built under issue 3; the signatures below are the contract
-//! synth and inspect code against.)
+//! content-addressed file.
+//!
+//! The stages, each in its module:
+//! 1. [`texels`]: rasterize the UV layout (coverage rule there), texel size s (median rule);
+//! 2. [`frames`]: tangent frames per texel (paper | vertex);
+//! 3. [`trace`] + [`taps`]: level-0 geodesic walks and bilinear taps, failure replacement;
+//! 4. [`graph`]: the texel graph per level;
+//! 5. [`pooling`]: voxel × connected-component groups and their representatives;
+//! 6. [`deeper`]: nearest taps of deeper levels with overshoot correction;
+//! 7. backward tables by [`crate::tables::transpose`];
+//!
+//! then [`file`] writes it all and maps it back, and [`inspect`](mod@inspect) reads it for humans.
+
+pub mod cli;
+pub mod deeper;
+pub mod file;
+pub mod frames;
+pub mod graph;
+pub mod inspect;
+pub mod input;
+pub mod pooling;
+pub mod shapes;
+pub mod taps;
+pub mod texels;
+pub mod trace;
 
 use crate::error::{Error, Result};
 use crate::mesh::Mesh;
-use crate::tables::{SurfaceTables, SurfaceTablesOwned};
-use std::path::Path;
+use crate::tables::{LevelOwned, PoolingOwned, SurfaceTablesOwned, CENTRE, CORNERS, TAPS};
+use glam::DVec3;
+use graph::Graph;
+use rayon::prelude::*;
+use trace::{Surface, SurfacePoint};
+
+pub use file::{Precompute, FORMAT_VERSION, MAGIC};
+pub use inspect::{inspect, InspectOptions};
 
 /// How tangent frames are chosen.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -14,6 +43,35 @@ pub enum TangentRule {
     Paper,
     /// The reference code's: area-weighted face tangents per vertex, interpolated.
     Vertex,
+}
+
+impl TangentRule {
+    pub fn name(self) -> &'static str {
+        match self {
+            TangentRule::Paper => "paper",
+            TangentRule::Vertex => "vertex",
+        }
+    }
+    pub fn code(self) -> u32 {
+        match self {
+            TangentRule::Paper => 0,
+            TangentRule::Vertex => 1,
+        }
+    }
+    pub fn from_code(c: u32) -> Option<Self> {
+        match c {
+            0 => Some(TangentRule::Paper),
+            1 => Some(TangentRule::Vertex),
+            _ => None,
+        }
+    }
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "paper" => Some(TangentRule::Paper),
+            "vertex" => Some(TangentRule::Vertex),
+            _ => None,
+        }
+    }
 }
 
 /// Every parameter that changes the tables.
@@ -25,51 +83,201 @@ pub struct Params {
     pub tangents: TangentRule,
 }
 
+/// Figures of one level, as stored in the file's `stats` section.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct LevelStats {
+    /// Items (texels at level 0, groups deeper).
+    pub items: u64,
+    /// Non-centre taps (8 per item).
+    pub taps: u64,
+    /// Taps whose walk or lookup failed (before replacement).
+    pub failed: u64,
+    /// Failed taps replaced by their mirror.
+    pub mirrored: u64,
+    /// Failed taps replaced by the centre.
+    pub centred: u64,
+    /// Overshoot corrections (deeper levels).
+    pub corrected: u64,
+    /// Undirected edges of the level's graph.
+    pub graph_edges: u64,
+}
+
+impl LevelStats {
+    pub const FIELDS: [&'static str; 7] = ["items", "taps", "failed", "mirrored", "centred", "corrected", "graph_edges"];
+    pub fn to_array(&self) -> [u64; 7] {
+        [self.items, self.taps, self.failed, self.mirrored, self.centred, self.corrected, self.graph_edges]
+    }
+    pub fn from_array(a: &[u64]) -> Self {
+        LevelStats { items: a[0], taps: a[1], failed: a[2], mirrored: a[3], centred: a[4], corrected: a[5], graph_edges: a[6] }
+    }
+}
+
 /// Tables computed in memory (what the file stores, before writing).
 pub struct Computed {
     pub tables: SurfaceTablesOwned,
+    /// The mesh walked (the input, unchanged).
+    pub mesh: Mesh,
+    /// UV chart of each face.
+    pub face_chart: Vec<u32>,
+    /// Texel size per level (s·2^l).
+    pub texel_size: Vec<f64>,
+    /// Surface point of each used texel.
+    pub texel_point: Vec<SurfacePoint>,
+    pub texel_position: Vec<DVec3>,
+    /// Rows T, B, N.
+    pub texel_frame: Vec<[DVec3; 3]>,
+    /// World end point of each non-centre level-0 tap (8 per texel, row-major taps without the
+    /// centre), NaN where it failed.
+    pub level0_landing: Vec<[f32; 3]>,
+    /// Per level, the graph of its items.
+    pub graphs: Vec<Graph>,
+    /// Per level, the level-0 texel representing each item (identity at level 0).
+    pub representative: Vec<Vec<u32>>,
+    pub stats: Vec<LevelStats>,
 }
 
 /// Compute every table for `mesh` (which must have UVs) in memory.
-pub fn compute(_mesh: &Mesh, _params: &Params) -> Result<Computed> {
-    Err(Error::Internal("precompute is not built yet".into()))
-}
-
-/// A precompute file, memory-mapped.
-pub struct Precompute {
-    _private: (),
-}
-
-impl Precompute {
-    pub fn open(path: &Path) -> Result<Precompute> {
-        Err(Error::input(path, "precompute files are not built yet"))
+pub fn compute(mesh: &Mesh, params: &Params) -> Result<Computed> {
+    let (w, h) = (params.width, params.height);
+    if !mesh.has_uvs() {
+        return Err(Error::Internal("precompute needs a mesh with UVs".into()));
     }
-    /// Zero-copy view of the tables.
-    pub fn tables(&self) -> SurfaceTables<'_> {
-        unreachable!("precompute is not built yet")
+    if w == 0 || h == 0 || w > 16384 || h > 16384 {
+        return Err(Error::Internal(format!("resolution {w}x{h} is out of range (1..=16384)")));
     }
-    /// The unwrapped mesh the tables were computed on, in the input's own coordinates, UVs
-    /// included (for writing the textured GLB).
-    pub fn mesh(&self) -> Mesh {
-        unreachable!("precompute is not built yet")
+    if params.levels == 0 || params.levels > 16 {
+        return Err(Error::Internal(format!("levels must be in 1..=16, not {}", params.levels)));
     }
-    pub fn key(&self) -> &str {
-        unreachable!("precompute is not built yet")
+    if mesh.positions.iter().any(|p| !p.is_finite()) || mesh.uvs.iter().any(|p| !p.is_finite()) {
+        return Err(Error::Internal("mesh has non-finite positions or UVs".into()));
     }
-}
+    let topo = mesh.topology();
+    let surf = Surface::new(mesh, &topo.links);
+    let face_chart = texels::charts(mesh, &topo.links);
+    let s = texels::texel_size(mesh, w, h)
+        .ok_or_else(|| Error::Internal("no triangle has both a world and a UV area".into()))?;
+    let tex = texels::rasterize(mesh, w, h)?;
+    let n = tex.pixel.len();
+    let texel_chart: Vec<u32> = tex.point.iter().map(|p| face_chart[p.face as usize]).collect();
+    let texel_position: Vec<DVec3> = tex.point.par_iter().map(|&p| surf.position(p)).collect();
+    let texel_frame = frames::frames(mesh, &surf, &tex.point, params.tangents);
+    let look = taps::Lookup { mesh, width: w, height: h, at_pixel: &tex.at_pixel, face_chart: &face_chart, texel_chart: &texel_chart };
 
-/// First bytes of every precompute file.
-pub const MAGIC: &[u8; 8] = b"SURFTEXP";
+    // Level 0: bilinear taps.
+    let per = TAPS * CORNERS;
+    let mut idx0 = vec![0u32; n * per];
+    let mut wt0 = vec![0f32; n * per];
+    let mut landing = vec![[f32::NAN; 3]; n * (TAPS - 1)];
+    let mut valid0 = vec![0u16; n];
+    idx0.par_chunks_mut(per)
+        .zip(wt0.par_chunks_mut(per))
+        .zip(landing.par_chunks_mut(TAPS - 1))
+        .zip(valid0.par_iter_mut())
+        .enumerate()
+        .for_each_init(Vec::new, |scratch, (t, (((ix, wt), land), valid))| {
+            let r = taps::level0_texel(&surf, &look, t as u32, tex.point[t], &texel_frame[t], s, scratch);
+            ix.copy_from_slice(&r.index);
+            wt.copy_from_slice(&r.weight);
+            let mut bits = 0u16;
+            for k in 0..TAPS {
+                if r.valid[k] {
+                    bits |= 1 << k;
+                }
+                if k != CENTRE {
+                    if let Some(p) = r.landing[k] {
+                        land[k - (k > CENTRE) as usize] = [p.x as f32, p.y as f32, p.z as f32];
+                    }
+                }
+            }
+            *valid = bits;
+        });
+    let mut stats0 = LevelStats { items: n as u64, taps: (n * (TAPS - 1)) as u64, ..Default::default() };
+    for (t, &bits) in valid0.iter().enumerate() {
+        for k in (0..TAPS).filter(|&k| k != CENTRE && bits & (1 << k) == 0) {
+            stats0.failed += 1;
+            if bits & (1 << taps::mirror(k)) != 0 {
+                stats0.mirrored += 1;
+            } else {
+                stats0.centred += 1;
+            }
+        }
+        let _ = t;
+    }
+    // Level-0 graph from valid taps.
+    let rows: Vec<Vec<u32>> = (0..n)
+        .into_par_iter()
+        .map(|t| {
+            let mut r = Vec::with_capacity(16);
+            for k in (0..TAPS).filter(|&k| k != CENTRE && valid0[t] & (1 << k) != 0) {
+                for c in 0..CORNERS {
+                    let slot = t * per + k * CORNERS + c;
+                    if wt0[slot] > 0.0 {
+                        r.push(idx0[slot]);
+                    }
+                }
+            }
+            r
+        })
+        .collect();
+    let g0 = Graph::symmetric(rows);
+    stats0.graph_edges = g0.edges() as u64;
+    drop(valid0);
 
-/// What `inspect FILE` should do with a precompute file besides the summary.
-#[derive(Clone, Debug, Default)]
-pub struct InspectOptions {
-    pub verify: bool,
-    pub export: Option<std::path::PathBuf>,
-    pub png: Option<std::path::PathBuf>,
-}
+    let mut levels = vec![LevelOwned::from_forward(n, CORNERS, idx0, Some(wt0))];
+    let mut poolings = Vec::new();
+    let mut graphs = vec![g0];
+    let mut representative: Vec<Vec<u32>> = vec![(0..n as u32).collect()];
+    let mut stats = vec![stats0];
+    let mut texel_size = vec![s];
+    let mut texel_group: Vec<u32> = (0..n as u32).collect();
+    let origin = mesh.bounds().map(|b| b.0).unwrap_or(DVec3::ZERO);
 
-/// `inspect` on a precompute file: the summary (JSON) and the requested extras.
-pub fn inspect(path: &Path, _opts: &InspectOptions) -> Result<serde_json::Value> {
-    Err(Error::input(path, "precompute inspection is not built yet"))
+    for l in 0..params.levels - 1 {
+        let cell = s * 2f64.powi(l as i32 + 1);
+        let reps = &representative[l];
+        let pos: Vec<DVec3> = reps.iter().map(|&r| texel_position[r as usize]).collect();
+        let groups = pooling::group(&graphs[l], &pos, origin, cell);
+        let m = groups.offsets.len() - 1;
+        let g_next = graphs[l].contract(&groups.offsets, &groups.members, &groups.group_of);
+        let rep_next: Vec<u32> = groups.centre_item.iter().map(|&c| reps[c as usize]).collect();
+        texel_group.par_iter_mut().for_each(|g| *g = groups.group_of[*g as usize]);
+        let sl = s * 2f64.powi(l as i32 + 1);
+        let per_group: Vec<deeper::GroupTaps> = (0..m)
+            .into_par_iter()
+            .map_init(Vec::new, |scratch, gi| {
+                let r = rep_next[gi] as usize;
+                deeper::group_taps(&surf, &look, &g_next, &texel_group, gi as u32, tex.point[r], &texel_frame[r], sl, scratch)
+            })
+            .collect();
+        let mut st = LevelStats { items: m as u64, taps: (m * (TAPS - 1)) as u64, graph_edges: g_next.edges() as u64, ..Default::default() };
+        let mut idx = Vec::with_capacity(m * TAPS);
+        for gt in &per_group {
+            idx.extend_from_slice(&gt.index);
+            st.failed += gt.failed as u64;
+            st.mirrored += gt.mirrored as u64;
+            st.centred += gt.centred as u64;
+            st.corrected += gt.corrected as u64;
+        }
+        levels.push(LevelOwned::from_forward(m, 1, idx, None));
+        poolings.push(PoolingOwned { offsets: groups.offsets, members: groups.members, group_of: groups.group_of });
+        graphs.push(g_next);
+        representative.push(rep_next);
+        stats.push(st);
+        texel_size.push(sl);
+    }
+
+    let tables = SurfaceTablesOwned { width: w, height: h, texel_pixel: tex.pixel, levels, poolings };
+    Ok(Computed {
+        tables,
+        mesh: mesh.clone(),
+        face_chart,
+        texel_size,
+        texel_point: tex.point,
+        texel_position,
+        texel_frame,
+        level0_landing: landing,
+        graphs,
+        representative,
+        stats,
+    })
 }

@@ -1,0 +1,94 @@
+//! The `precompute` binary's body: resolve the input, key the entry, reuse or compute, write.
+
+use super::{compute, file, input, Params, Precompute, TangentRule, FORMAT_VERSION};
+use crate::cache::{self, Entry, KeyBuilder};
+use crate::error::{Error, Result};
+use serde_json::json;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Name of the tables file inside a precompute cache entry.
+pub const FILE_NAME: &str = "tables.stp";
+
+pub struct Request {
+    pub unwrapped: String,
+    pub resolution: u32,
+    pub levels: usize,
+    pub tangents: TangentRule,
+    pub cache_dir: Option<PathBuf>,
+}
+
+/// The cache key of a precompute entry: upstream key, every parameter, the format version.
+pub fn key(upstream: &str, params: &Params) -> String {
+    KeyBuilder::new("precompute", FORMAT_VERSION)
+        .str("upstream", upstream)
+        .u64("width", params.width as u64)
+        .u64("height", params.height as u64)
+        .u64("levels", params.levels as u64)
+        .str("tangents", params.tangents.name())
+        .finish()
+}
+
+pub fn run(req: &Request) -> Result<serde_json::Value> {
+    let started = Instant::now();
+    let opt = |m: String| Error::input("precompute", m);
+    if req.resolution == 0 || req.resolution > 16384 {
+        return Err(opt(format!("--resolution {} is out of range (1..=16384)", req.resolution)));
+    }
+    if req.levels == 0 || req.levels > 16 {
+        return Err(opt(format!("--levels {} is out of range (1..=16)", req.levels)));
+    }
+    let root = cache::cache_root(req.cache_dir.as_deref());
+    let inp = input::resolve(&req.unwrapped, &root)?;
+    let params = Params { width: req.resolution, height: req.resolution, levels: req.levels, tangents: req.tangents };
+    let key = key(&inp.upstream_key, &params);
+    let entry = Entry::lock(&root, "precompute", &key)?;
+    let path = entry.path(FILE_NAME);
+    let mut reused = false;
+    if entry.has_all(&[FILE_NAME]) {
+        match Precompute::open(&path) {
+            Ok(_) => reused = true,
+            Err(e) => eprintln!("precompute: {e}; recomputing"),
+        }
+    }
+    if reused {
+        eprintln!("precompute: reusing {} (same mesh and parameters)", path.display());
+    } else {
+        eprintln!(
+            "precompute: {} at {}x{}, {} levels, tangents {}",
+            inp.obj.display(),
+            params.width,
+            params.height,
+            params.levels,
+            params.tangents.name()
+        );
+        let c = compute(&inp.mesh, &params).map_err(|e| match e {
+            Error::Internal(m) => Error::input(&inp.obj, m),
+            e => e,
+        })?;
+        file::write(&path, &key, &inp.upstream_key, &params, &c)?;
+    }
+    let p = Precompute::open(&path)?;
+    let t = p.tables();
+    let stats = p.stats();
+    let groups: Vec<usize> = t.levels.iter().map(|l| l.count).collect();
+    let seconds = started.elapsed().as_secs_f64();
+    if !reused {
+        eprintln!("precompute: {} texels, groups per level {:?}, {:.2} s -> {}", groups[0], groups, seconds, path.display());
+    }
+    Ok(json!({
+        "key": key,
+        "path": path.display().to_string(),
+        "reused": reused,
+        "upstream": inp.upstream_key,
+        "resolution": params.width,
+        "levels": params.levels,
+        "tangents": params.tangents.name(),
+        "texels": groups[0],
+        "groups": groups,
+        "invalid_taps": stats.iter().map(|s| s.failed).collect::<Vec<_>>(),
+        "overshoot_corrections": stats.iter().map(|s| s.corrected).collect::<Vec<_>>(),
+        "texel_size": p.meta()["texel_size"],
+        "seconds": seconds,
+    }))
+}

@@ -1,0 +1,153 @@
+//! Convolution neighbourhoods: the 8 walks of a 3×3 kernel from each item, mapped back to the
+//! texture (bilinear at level 0, nearest deeper), with failure replacement.
+//!
+//! Tap k = 3·(dy+1) + (dx+1) walks direction dx·T − dy·B (see DEVELOPERS.md) for s·|(dx, dy)|.
+//! A landing point is mapped to UV through its own face's UV corners (so a walk that crossed a
+//! seam reads the other chart), then to the 4 texel centres around it. Corners that are off the
+//! image, unused, or used by another UV chart than the landing face's (texels merely near in
+//! UV) are dropped and the rest renormalized; fractional positions within 1e-7 px of a texel
+//! centre are snapped to it so that round-off never leaves 1e-13 weights behind.
+
+use super::trace::{Surface, SurfacePoint};
+use crate::mesh::Mesh;
+use crate::tables::{CENTRE, CORNERS, TAPS};
+use glam::DVec3;
+
+/// Grid offsets (dy, dx) of tap k.
+pub fn tap_offset(k: usize) -> (i32, i32) {
+    (k as i32 / 3 - 1, k as i32 % 3 - 1)
+}
+
+/// The mirrored tap of k (the opposite direction).
+pub fn mirror(k: usize) -> usize {
+    TAPS - 1 - k
+}
+
+/// Direction of tap k in frame (T, B) and its length factor (1 or √2).
+pub fn tap_direction(k: usize, t: DVec3, b: DVec3) -> (DVec3, f64) {
+    let (dy, dx) = tap_offset(k);
+    let d = t * dx as f64 - b * dy as f64;
+    let l = ((dx * dx + dy * dy) as f64).sqrt();
+    (d / l, l)
+}
+
+/// Maps surface points to texels.
+pub struct Lookup<'a> {
+    pub mesh: &'a Mesh,
+    pub width: u32,
+    pub height: u32,
+    pub at_pixel: &'a [u32],
+    /// UV chart of every face.
+    pub face_chart: &'a [u32],
+    /// UV chart of every texel (its face's).
+    pub texel_chart: &'a [u32],
+}
+
+const SNAP: f64 = 1e-7;
+
+impl Lookup<'_> {
+    /// Bilinear corners (texel, weight) of a landing point, renormalized over the kept ones;
+    /// `None` when no corner is kept. Corner order: (x0,y0), (x0+1,y0), (x0,y0+1), (x0+1,y0+1).
+    pub fn bilinear(&self, p: SurfacePoint) -> Option<[(u32, f64); CORNERS]> {
+        let uv = self.mesh.uv_corners(p.face as usize);
+        let u = uv[0].x * p.bary[0] + uv[1].x * p.bary[1] + uv[2].x * p.bary[2];
+        let v = uv[0].y * p.bary[0] + uv[1].y * p.bary[1] + uv[2].y * p.bary[2];
+        let px = u * self.width as f64 - 0.5;
+        let py = (1.0 - v) * self.height as f64 - 0.5;
+        if !px.is_finite() || !py.is_finite() {
+            return None;
+        }
+        let (x0, y0) = (px.floor(), py.floor());
+        let snap = |f: f64| if f < SNAP { 0.0 } else if f > 1.0 - SNAP { 1.0 } else { f };
+        let (fx, fy) = (snap(px - x0), snap(py - y0));
+        let chart = self.face_chart[p.face as usize];
+        let mut out = [(u32::MAX, 0.0); CORNERS];
+        let mut sum = 0.0;
+        for (c, (ox, oy, w)) in [(0.0, 0.0, (1.0 - fx) * (1.0 - fy)), (1.0, 0.0, fx * (1.0 - fy)), (0.0, 1.0, (1.0 - fx) * fy), (1.0, 1.0, fx * fy)]
+            .into_iter()
+            .enumerate()
+        {
+            let (x, y) = (x0 + ox, y0 + oy);
+            if w <= 0.0 || x < 0.0 || y < 0.0 || x >= self.width as f64 || y >= self.height as f64 {
+                continue;
+            }
+            let t = self.at_pixel[y as usize * self.width as usize + x as usize];
+            if t == u32::MAX || self.texel_chart[t as usize] != chart {
+                continue;
+            }
+            out[c] = (t, w);
+            sum += w;
+        }
+        if sum <= 0.0 {
+            return None;
+        }
+        for c in &mut out {
+            c.1 /= sum;
+        }
+        Some(out)
+    }
+
+    /// The texel of a point under nearest interpolation: the kept bilinear corner of largest
+    /// weight (first on ties).
+    pub fn nearest(&self, p: SurfacePoint) -> Option<u32> {
+        let c = self.bilinear(p)?;
+        let mut best = (u32::MAX, 0.0);
+        for &(t, w) in &c {
+            if t != u32::MAX && w > best.1 {
+                best = (t, w);
+            }
+        }
+        (best.0 != u32::MAX).then_some(best.0)
+    }
+}
+
+/// Level-0 taps of one texel: (indices, weights) laid out [tap][corner], the world landing
+/// point of each non-centre tap (`None` where the walk or the lookup failed), and whether each
+/// tap was valid before replacement.
+pub struct Level0Texel {
+    pub index: [u32; TAPS * CORNERS],
+    pub weight: [f32; TAPS * CORNERS],
+    pub landing: [Option<DVec3>; TAPS],
+    pub valid: [bool; TAPS],
+}
+
+/// Compute one texel's level-0 taps.
+pub fn level0_texel(surf: &Surface, look: &Lookup, me: u32, start: SurfacePoint, frame: &[DVec3; 3], s: f64, scratch: &mut Vec<SurfacePoint>) -> Level0Texel {
+    let mut corners: [Option<[(u32, f64); CORNERS]>; TAPS] = [None; TAPS];
+    let mut landing = [None; TAPS];
+    for k in 0..TAPS {
+        if k == CENTRE {
+            continue;
+        }
+        let (d, l) = tap_direction(k, frame[0], frame[1]);
+        if surf.walk(start, d, s * l, 1, scratch).is_ok() {
+            let end = scratch[0];
+            landing[k] = Some(surf.position(end));
+            corners[k] = look.bilinear(end);
+            if corners[k].is_none() {
+                landing[k] = None;
+            }
+        }
+    }
+    let mut out = Level0Texel { index: [me; TAPS * CORNERS], weight: [0.0; TAPS * CORNERS], landing, valid: [false; TAPS] };
+    out.valid[CENTRE] = true;
+    out.weight[CENTRE * CORNERS] = 1.0;
+    for k in 0..TAPS {
+        if k == CENTRE {
+            continue;
+        }
+        out.valid[k] = corners[k].is_some();
+        // Failed: the mirrored tap if it succeeded, else the centre (left as initialized).
+        if let Some(c) = corners[k].or(corners[mirror(k)]) {
+            for (ci, &(t, w)) in c.iter().enumerate() {
+                if t != u32::MAX && w > 0.0 {
+                    out.index[k * CORNERS + ci] = t;
+                    out.weight[k * CORNERS + ci] = w as f32;
+                }
+            }
+        } else {
+            out.weight[k * CORNERS] = 1.0;
+        }
+    }
+    out
+}

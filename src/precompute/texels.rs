@@ -1,0 +1,259 @@
+//! Used texels: rasterizing the UV layout, the texel size s, and UV charts.
+//!
+//! Pixel space: X = u·W, Y = (1 − v)·H (row 0 at the top); texel (x, y) is the square
+//! [x, x+1] × [y, y+1], its centre (x + ½, y + ½).
+//!
+//! **Coverage rule.** A texel is used when some triangle's UV footprint overlaps its square with
+//! positive area (separating-axis test with strict inequalities). Every point inside a UV
+//! triangle therefore lies in a used texel, and every point of a chart lies in the closure of
+//! one; squares that a chart only touches along a pixel edge or at a corner are not used (on a
+//! pixel-aligned layout that would add a ring of texels outside every chart).
+//!
+//! **Surface point of a texel.** The triangle containing the texel centre (lowest index on
+//! ties); if none does, the closest point to the centre of the nearest overlapping triangle,
+//! nudged inside (barycentrics clamped to ≥ 1e-6 and renormalized) so that walks start strictly
+//! inside a face.
+
+use super::trace::{clamp_bary, SurfacePoint};
+use crate::error::{Error, Result};
+use crate::mesh::{EdgeLink, Mesh};
+use glam::DVec2;
+use rayon::prelude::*;
+
+/// The used texels of one resolution, in row-major pixel order.
+#[derive(Clone, Debug, Default)]
+pub struct Texels {
+    pub pixel: Vec<[u32; 2]>,
+    pub point: Vec<SurfacePoint>,
+    /// Texel index at each pixel (row-major, `u32::MAX` where unused).
+    pub at_pixel: Vec<u32>,
+}
+
+/// How far a texel's surface point is nudged inside its triangle (barycentric floor).
+const NUDGE: f64 = 1e-6;
+/// Rows of pixels per rasterization band (the unit of parallel work).
+const BAND: u32 = 16;
+
+/// Pixel-space corners of face `f`.
+pub fn pixel_corners(mesh: &Mesh, f: usize, w: u32, h: u32) -> [DVec2; 3] {
+    let uv = mesh.uv_corners(f);
+    uv.map(|t| DVec2::new(t.x * w as f64, (1.0 - t.y) * h as f64))
+}
+
+/// The texel size at level 0: per triangle sqrt(world area / UV area in pixels), median over
+/// the triangles with positive areas (upper median, so it is always one triangle's value).
+pub fn texel_size(mesh: &Mesh, w: u32, h: u32) -> Option<f64> {
+    let mut v: Vec<f64> = (0..mesh.triangles.len())
+        .filter_map(|f| {
+            let [a, b, c] = pixel_corners(mesh, f, w, h);
+            let uv_area = 0.5 * (b - a).perp_dot(c - a).abs();
+            let area = mesh.face_area(f);
+            let s = (area / uv_area).sqrt();
+            (uv_area > 0.0 && area > 0.0 && s.is_finite()).then_some(s)
+        })
+        .collect();
+    if v.is_empty() {
+        return None;
+    }
+    let mid = v.len() / 2;
+    let (_, m, _) = v.select_nth_unstable_by(mid, f64::total_cmp);
+    Some(*m)
+}
+
+/// UV charts: faces connected through edges whose two UV corners agree on both sides (same UV
+/// index, or the same UV value). Numbered by lowest face.
+pub fn charts(mesh: &Mesh, links: &[[EdgeLink; 3]]) -> Vec<u32> {
+    let n = mesh.triangles.len();
+    let mut parent: Vec<u32> = (0..n as u32).collect();
+    fn find(p: &mut [u32], mut x: u32) -> u32 {
+        while p[x as usize] != x {
+            p[x as usize] = p[p[x as usize] as usize];
+            x = p[x as usize];
+        }
+        x
+    }
+    let same_uv = |f: usize, cf: usize, g: usize, cg: usize| {
+        let (a, b) = (mesh.uv_triangles[f][cf], mesh.uv_triangles[g][cg]);
+        a == b || mesh.uvs[a as usize] == mesh.uvs[b as usize]
+    };
+    for f in 0..n {
+        for e in 0..3 {
+            let Some((g, ge)) = links[f][e].across() else { continue };
+            let g = g as usize;
+            if g < f {
+                continue;
+            }
+            let (ge, tf, tg) = (ge as usize, mesh.triangles[f], mesh.triangles[g]);
+            let (fi, fj) = (e, (e + 1) % 3);
+            // Corner of g holding the vertex of f's corner fi (and fj).
+            let (gi, gj) = if tg[ge] == tf[fi] { (ge, (ge + 1) % 3) } else { ((ge + 1) % 3, ge) };
+            if same_uv(f, fi, g, gi) && same_uv(f, fj, g, gj) {
+                let (a, b) = (find(&mut parent, f as u32), find(&mut parent, g as u32));
+                if a != b {
+                    parent[a.max(b) as usize] = a.min(b);
+                }
+            }
+        }
+    }
+    let mut label = vec![u32::MAX; n];
+    let mut out = vec![0u32; n];
+    let mut count = 0;
+    for f in 0..n {
+        let r = find(&mut parent, f as u32) as usize;
+        if label[r] == u32::MAX {
+            label[r] = count;
+            count += 1;
+        }
+        out[f] = label[r];
+    }
+    out
+}
+
+/// Strict separating-axis overlap of a triangle with the square [x, x+1] × [y, y+1].
+fn overlaps(t: &[DVec2; 3], x: f64, y: f64) -> bool {
+    let (minx, maxx) = (t[0].x.min(t[1].x).min(t[2].x), t[0].x.max(t[1].x).max(t[2].x));
+    let (miny, maxy) = (t[0].y.min(t[1].y).min(t[2].y), t[0].y.max(t[1].y).max(t[2].y));
+    if maxx <= x || minx >= x + 1.0 || maxy <= y || miny >= y + 1.0 {
+        return false;
+    }
+    let sq = [DVec2::new(x, y), DVec2::new(x + 1.0, y), DVec2::new(x, y + 1.0), DVec2::new(x + 1.0, y + 1.0)];
+    for e in 0..3 {
+        let a = t[e];
+        let b = t[(e + 1) % 3];
+        let nrm = (b - a).perp();
+        if nrm == DVec2::ZERO {
+            return false; // zero-length edge: the triangle has no area
+        }
+        let tv = [nrm.dot(t[0]), nrm.dot(t[1]), nrm.dot(t[2])];
+        let (tmin, tmax) = (tv[0].min(tv[1]).min(tv[2]), tv[0].max(tv[1]).max(tv[2]));
+        let sv = sq.map(|p| nrm.dot(p));
+        let (smin, smax) = (sv.iter().cloned().fold(f64::INFINITY, f64::min), sv.iter().cloned().fold(f64::NEG_INFINITY, f64::max));
+        if tmax <= smin || tmin >= smax {
+            return false;
+        }
+    }
+    true
+}
+
+/// Barycentrics of `p` in triangle `t` (2D); `None` for a degenerate triangle.
+pub fn bary2(t: &[DVec2; 3], p: DVec2) -> Option<[f64; 3]> {
+    let d = (t[1] - t[0]).perp_dot(t[2] - t[0]);
+    if d == 0.0 || !d.is_finite() {
+        return None;
+    }
+    let b1 = (p - t[0]).perp_dot(t[2] - t[0]) / d;
+    let b2 = (t[1] - t[0]).perp_dot(p - t[0]) / d;
+    Some([1.0 - b1 - b2, b1, b2])
+}
+
+/// Closest point of triangle `t` to `p`: (squared distance, barycentrics).
+fn closest(t: &[DVec2; 3], p: DVec2) -> (f64, [f64; 3]) {
+    let mut best = (f64::INFINITY, [1.0, 0.0, 0.0]);
+    for e in 0..3 {
+        let (i, j) = (e, (e + 1) % 3);
+        let (a, b) = (t[i], t[j]);
+        let ab = b - a;
+        let l2 = ab.length_squared();
+        let s = if l2 > 0.0 { ((p - a).dot(ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
+        let q = a + ab * s;
+        let d2 = (p - q).length_squared();
+        if d2 < best.0 {
+            let mut bc = [0.0; 3];
+            bc[i] = 1.0 - s;
+            bc[j] = s;
+            best = (d2, bc);
+        }
+    }
+    best
+}
+
+/// Rasterize the UV layout at W×H.
+pub fn rasterize(mesh: &Mesh, w: u32, h: u32) -> Result<Texels> {
+    let nf = mesh.triangles.len();
+    let bands = h.div_ceil(BAND) as usize;
+    // Bin faces by band (sequential, in face order, so each band sees faces ascending).
+    let tris: Vec<Option<([DVec2; 3], u32, u32, u32, u32)>> = (0..nf)
+        .into_par_iter()
+        .map(|f| {
+            let t = pixel_corners(mesh, f, w, h);
+            if t.iter().any(|p| !p.is_finite()) {
+                return None;
+            }
+            let minx = t[0].x.min(t[1].x).min(t[2].x).floor().max(0.0);
+            let maxx = (t[0].x.max(t[1].x).max(t[2].x).ceil() - 1.0).min(w as f64 - 1.0);
+            let miny = t[0].y.min(t[1].y).min(t[2].y).floor().max(0.0);
+            let maxy = (t[0].y.max(t[1].y).max(t[2].y).ceil() - 1.0).min(h as f64 - 1.0);
+            if maxx < minx || maxy < miny {
+                return None;
+            }
+            Some((t, minx as u32, maxx as u32, miny as u32, maxy as u32))
+        })
+        .collect();
+    let mut band_faces: Vec<Vec<u32>> = vec![Vec::new(); bands];
+    for (f, t) in tris.iter().enumerate() {
+        if let Some((_, _, _, y0, y1)) = t {
+            for b in (*y0 / BAND)..=(*y1 / BAND) {
+                band_faces[b as usize].push(f as u32);
+            }
+        }
+    }
+    let per_band: Vec<Vec<([u32; 2], SurfacePoint)>> = band_faces
+        .par_iter()
+        .enumerate()
+        .map(|(b, faces)| {
+            let (r0, r1) = (b as u32 * BAND, ((b as u32 + 1) * BAND).min(h));
+            let rows = (r1 - r0) as usize;
+            // Per pixel of the band: (squared distance of the centre to the face, face, bary).
+            let mut best: Vec<(f64, u32, [f64; 3])> = vec![(f64::INFINITY, u32::MAX, [0.0; 3]); rows * w as usize];
+            for &f in faces {
+                let (t, x0, x1, y0, y1) = tris[f as usize].unwrap();
+                for y in y0.max(r0)..=y1.min(r1 - 1) {
+                    for x in x0..=x1 {
+                        if !overlaps(&t, x as f64, y as f64) {
+                            continue;
+                        }
+                        let c = DVec2::new(x as f64 + 0.5, y as f64 + 0.5);
+                        let (d2, bc) = match bary2(&t, c) {
+                            Some(bc) if bc.iter().all(|&v| v >= 0.0) => (0.0, bc),
+                            Some(_) => closest(&t, c),
+                            None => continue,
+                        };
+                        let slot = &mut best[(y - r0) as usize * w as usize + x as usize];
+                        if d2 < slot.0 {
+                            *slot = (d2, f, bc);
+                        }
+                    }
+                }
+            }
+            best.iter()
+                .enumerate()
+                .filter(|(_, s)| s.1 != u32::MAX)
+                .map(|(i, s)| {
+                    let (x, y) = ((i % w as usize) as u32, r0 + (i / w as usize) as u32);
+                    let bary = if s.0 == 0.0 { clamp_bary(s.2) } else { nudge(s.2) };
+                    ([x, y], SurfacePoint { face: s.1, bary })
+                })
+                .collect()
+        })
+        .collect();
+    let n: usize = per_band.iter().map(Vec::len).sum();
+    if n == 0 {
+        return Err(Error::Internal(format!("no texel is covered by the UV layout at {w}x{h}")));
+    }
+    if n > u32::MAX as usize / 64 {
+        return Err(Error::Internal(format!("too many texels ({n})")));
+    }
+    let mut t = Texels { pixel: Vec::with_capacity(n), point: Vec::with_capacity(n), at_pixel: vec![u32::MAX; w as usize * h as usize] };
+    for band in per_band {
+        for (p, sp) in band {
+            t.at_pixel[p[1] as usize * w as usize + p[0] as usize] = t.pixel.len() as u32;
+            t.pixel.push(p);
+            t.point.push(sp);
+        }
+    }
+    Ok(t)
+}
+
+fn nudge(b: [f64; 3]) -> [f64; 3] {
+    clamp_bary(b.map(|v| v.max(NUDGE)))
+}
