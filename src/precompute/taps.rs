@@ -6,7 +6,8 @@
 //! seam reads the other chart), then to the 4 texel centres around it. Corners that are off the
 //! image, unused, or used by another UV chart than the landing face's (texels merely near in
 //! UV) are dropped and the rest renormalized; fractional positions within 1e-7 px of a texel
-//! centre are snapped to it so that round-off never leaves 1e-13 weights behind.
+//! centre are snapped to it so that round-off never leaves 1e-13 weights behind (the whole
+//! weight then sits on corner 0).
 
 use super::trace::{Surface, SurfacePoint};
 use crate::mesh::Mesh;
@@ -57,9 +58,12 @@ impl Lookup<'_> {
         if !px.is_finite() || !py.is_finite() {
             return None;
         }
+        // Snap near-integer positions onto the texel centre, so an exact landing puts all its
+        // weight on corner 0 whatever the round-off side.
+        let snap = |v: f64| if (v - v.round()).abs() < SNAP { v.round() } else { v };
+        let (px, py) = (snap(px), snap(py));
         let (x0, y0) = (px.floor(), py.floor());
-        let snap = |f: f64| if f < SNAP { 0.0 } else if f > 1.0 - SNAP { 1.0 } else { f };
-        let (fx, fy) = (snap(px - x0), snap(py - y0));
+        let (fx, fy) = (px - x0, py - y0);
         let chart = self.face_chart[p.face as usize];
         let mut out = [(u32::MAX, 0.0); CORNERS];
         let mut sum = 0.0;
