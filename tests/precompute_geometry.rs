@@ -276,6 +276,18 @@ fn every_pooling_group_is_connected_and_inside_one_voxel() {
                 }
             }
         }
+        // Deeper taps only read the centre or a group adjacent to it (overshoot corrected),
+        // and corrections did happen (groups of uneven sizes).
+        for l in 1..t.levels.len() {
+            let lv = &t.levels[l];
+            for g in 0..lv.count {
+                for k in 0..TAPS {
+                    let h = lv.tap_index[g * TAPS + k];
+                    assert!(h as usize == g || c.graphs[l].adjacent(g as u32, h), "level {l}: group {g} tap {k} -> {h} not adjacent");
+                }
+            }
+        }
+        assert!(c.stats.iter().map(|s| s.corrected).sum::<u64>() > 0);
         // Groups shrink by roughly 2x2 per level on these surfaces.
         let counts: Vec<usize> = t.levels.iter().map(|l| l.count).collect();
         assert!(counts.windows(2).all(|w| w[1] < w[0]), "{counts:?}");
