@@ -154,15 +154,16 @@ pub(crate) fn read(path: &Path) -> Result<Imported> {
         None
     };
 
-    let mut blocks: Vec<Vec<RawConv>> = Vec::new();
-    let mut current: Vec<RawConv> = Vec::new();
+    // Structure first (so that a wrong layout is reported as such), values second.
+    let mut groups: Vec<Vec<&NodeProto>> = Vec::new();
+    let mut current: Vec<&NodeProto> = Vec::new();
     for n in &graph.node {
-        if blocks.len() == 5 {
+        if groups.len() == 5 {
             break; // the classifier follows
         }
         match n.op_type.as_str() {
-            "Conv" => current.push(conv_layer(path, dir, n, &resolve)?),
-            "MaxPool" | "AveragePool" if !current.is_empty() => blocks.push(std::mem::take(&mut current)),
+            "Conv" => current.push(n),
+            "MaxPool" | "AveragePool" if !current.is_empty() => groups.push(std::mem::take(&mut current)),
             "BatchNormalization" if !current.is_empty() => {
                 return Err(Error::input(
                     path,
@@ -173,11 +174,16 @@ pub(crate) fn read(path: &Path) -> Result<Imported> {
         }
     }
     if !current.is_empty() {
-        blocks.push(current);
+        groups.push(current);
     }
-    if blocks.is_empty() {
+    if groups.is_empty() {
         return Err(Error::input(path, "ONNX graph has no Conv nodes"));
     }
+    super::stack::arch_of(path, &groups.iter().map(|g| g.len()).collect::<Vec<_>>())?;
+    let blocks = groups
+        .iter()
+        .map(|g| g.iter().map(|n| conv_layer(path, dir, n, &resolve)).collect::<Result<Vec<_>>>())
+        .collect::<Result<Vec<_>>>()?;
     let producer = model.producer_name.to_ascii_lowercase();
     let (preprocessing, reason) = if producer.contains("tf2onnx") || producer.contains("keras") {
         (Preprocessing::CaffeBgr, format!("ONNX producer {:?} (Keras weights use caffe-bgr)", model.producer_name))

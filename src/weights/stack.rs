@@ -21,16 +21,7 @@ pub(crate) struct RawConv {
 /// Validate and turn blocks of raw convs into the engine's layout.
 pub(crate) fn assemble(path: &Path, blocks: Vec<Vec<RawConv>>, widths: Widths) -> Result<(Arch, Vec<Vec<ConvLayer>>)> {
     let sizes: Vec<usize> = blocks.iter().map(|b| b.len()).collect();
-    let arch = Arch::from_block_sizes(&sizes).ok_or_else(|| {
-        Error::input(
-            path,
-            format!(
-                "not a VGG16/VGG19 conv stack: found {} conv layers in blocks {:?} (VGG16 has 2,2,3,3,3, VGG19 2,2,4,4,4)",
-                sizes.iter().sum::<usize>(),
-                sizes
-            ),
-        )
-    })?;
+    let arch = arch_of(path, &sizes)?;
     // Width divisor: 1 for the real networks; for the reduced test stacks, 64 / (block1_conv1's
     // width), which divides every width since 64 does.
     let first_out = blocks[0][0].dims.first().copied().unwrap_or(0);
@@ -78,6 +69,20 @@ pub(crate) fn assemble(path: &Path, blocks: Vec<Vec<RawConv>>, widths: Widths) -
         out.push(layers);
     }
     Ok((arch, out))
+}
+
+/// The architecture with these conv counts per block, or the error saying why there is none.
+pub(crate) fn arch_of(path: &Path, sizes: &[usize]) -> Result<Arch> {
+    Arch::from_block_sizes(sizes).ok_or_else(|| {
+        Error::input(
+            path,
+            format!(
+                "not a VGG16/VGG19 conv stack: found {} conv layers in blocks {:?} (VGG16 has 2,2,3,3,3, VGG19 2,2,4,4,4)",
+                sizes.iter().sum::<usize>(),
+                sizes
+            ),
+        )
+    })
 }
 
 /// Whether a stack has the real networks' widths (not a reduced test stack).
