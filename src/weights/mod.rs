@@ -7,7 +7,11 @@
 
 pub mod native;
 pub mod onnx;
+pub(crate) mod pickle;
 pub(crate) mod stack;
+pub(crate) mod statedict;
+pub(crate) mod timm;
+pub(crate) mod torch;
 
 use crate::error::{Error, Result};
 use std::path::Path;
@@ -216,6 +220,14 @@ pub(crate) struct Imported {
 pub fn import_with(src: &Path, dst: &Path, opts: &ImportOptions) -> Result<serde_json::Value> {
     let imported = match sniff(src)? {
         SourceFormat::Onnx => onnx::read(src)?,
+        SourceFormat::Torch => torch::read(src)?,
+        SourceFormat::Safetensors => {
+            if native::is_native(src)? {
+                native_as_imported(src)?
+            } else {
+                timm::read(src)?
+            }
+        }
         SourceFormat::Unknown(what) => {
             return Err(Error::input(src, format!("cannot import weights from {what}")));
         }
@@ -252,8 +264,35 @@ pub fn import_with(src: &Path, dst: &Path, opts: &ImportOptions) -> Result<serde
     }))
 }
 
+/// A native file given to `--import-to`: re-written with the new options (metadata).
+fn native_as_imported(src: &Path) -> Result<Imported> {
+    let vgg = native::read(src, Widths::Reduced)?;
+    let blocks = vgg
+        .blocks
+        .into_iter()
+        .map(|b| {
+            b.into_iter()
+                .map(|l| stack::RawConv {
+                    source_name: l.name,
+                    dims: vec![l.out_channels, l.in_channels, 3, 3],
+                    weight: l.weight,
+                    bias: l.bias,
+                })
+                .collect()
+        })
+        .collect();
+    Ok(Imported {
+        blocks,
+        format: "surftex-vgg",
+        preprocessing: vgg.preprocessing,
+        preprocessing_reason: "the file's metadata".into(),
+    })
+}
+
 enum SourceFormat {
     Onnx,
+    Torch,
+    Safetensors,
     Unknown(String),
 }
 
@@ -270,6 +309,17 @@ fn sniff(path: &Path) -> Result<SourceFormat> {
     }
     let head = &head[..n];
     let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
+    if head.starts_with(b"PK\x03\x04") || head.first() == Some(&0x80) {
+        return Ok(SourceFormat::Torch);
+    }
+    if head.len() >= 9 && head[8] == b'{' {
+        return Ok(SourceFormat::Safetensors);
+    }
+    if head.starts_with(b"\x89HDF\r\n\x1a\n") {
+        return Ok(SourceFormat::Unknown(
+            "Keras .h5 (HDF5) files: not supported; export the model to ONNX (tf2onnx) and import that".into(),
+        ));
+    }
     // ONNX is a bare protobuf with no magic; a ModelProto starts with field 1 (ir_version,
     // varint: byte 0x08) in every exporter we know, and the extension says it anyway.
     if ext == "onnx" || head.first() == Some(&0x08) {

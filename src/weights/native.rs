@@ -175,6 +175,16 @@ pub fn read(path: &Path, widths: Widths) -> Result<Vgg> {
     })
 }
 
+/// Whether a safetensors file carries surftex weights metadata (`format` = `surftex-vgg`).
+pub fn is_native(path: &Path) -> Result<bool> {
+    let file = std::fs::File::open(path).map_err(|e| Error::input(path, format!("cannot open: {e}")))?;
+    // SAFETY: see `read`.
+    let map = unsafe { memmap2::Mmap::map(&file) }.map_err(|e| Error::io(path, e))?;
+    let (_, header) = safetensors::SafeTensors::read_metadata(&map)
+        .map_err(|e| Error::input(path, format!("not a valid safetensors file: {e}")))?;
+    Ok(header.metadata().as_ref().and_then(|m| m.get("format")).map(String::as_str) == Some(FORMAT))
+}
+
 /// `blockB_convC.weight` → (B, C, "weight").
 fn parse_name(name: &str) -> Option<(usize, usize, &str)> {
     let rest = name.strip_prefix("block")?;
