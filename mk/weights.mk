@@ -9,3 +9,20 @@ WEIGHTS_VGG16_BLAKE3 := 72f704aae12676af0b55024b3da750ece0278745f765ba526e35b8f7
 weights:
 	$(CARGO) build --release --bin inspect
 	tools/weights/fetch_vgg16.sh $(WEIGHTS_INSPECT) $(WEIGHTS_DIR)/vgg16-imagenet.safetensors $(WEIGHTS_VGG16_BLAKE3)
+
+# The paper's VGG-19, for users with internet access (cannot run where only the package
+# registries are reachable; its importer is covered by tests/weights_torch.rs). The pin is
+# torchvision's own: the file name carries the first 8 hex digits of its SHA-256. Set
+# WEIGHTS_VGG19_SHA256 to the full digest to pin it harder.
+WEIGHTS_VGG19_URL ?= https://download.pytorch.org/models/vgg19-dcbb9e9d.pth
+WEIGHTS_VGG19_SHA256 ?= dcbb9e9d
+
+.PHONY: weights-vgg19
+weights-vgg19:
+	$(CARGO) build --release --bin inspect
+	tools/weights/fetch_vgg19.sh $(WEIGHTS_INSPECT) $(WEIGHTS_DIR)/vgg19-imagenet.safetensors $(WEIGHTS_VGG19_URL) $(WEIGHTS_VGG19_SHA256)
+
+# Load time of the default weights into `Vgg` (see benches/weights_load.rs).
+.PHONY: bench-weights
+bench-weights: weights
+	$(CARGO) bench --bench weights_load -- $(WEIGHTS_DIR)/vgg16-imagenet.safetensors

@@ -81,7 +81,8 @@ pub fn read(path: &Path, widths: Widths) -> Result<Vgg> {
     let file = std::fs::File::open(path).map_err(|e| Error::input(path, format!("cannot open: {e}")))?;
     // SAFETY: the map is read-only and lives only during this call; a concurrent writer would
     // have to replace the file in place, which surftex never does (all writes are atomic renames).
-    let map = unsafe { memmap2::Mmap::map(&file) }.map_err(|e| Error::io(path, e))?;
+    // `populate` pre-faults the whole map in one go: every byte is read once anyway.
+    let map = unsafe { memmap2::MmapOptions::new().populate().map(&file) }.map_err(|e| Error::io(path, e))?;
     let st = safetensors::SafeTensors::deserialize(&map)
         .map_err(|e| Error::input(path, format!("not a valid safetensors file: {e}")))?;
     let (_, header) = safetensors::SafeTensors::read_metadata(&map)
@@ -199,5 +200,10 @@ fn parse_name(name: &str) -> Option<(usize, usize, &str)> {
 
 /// Little-endian f32 bytes (possibly unaligned) to values.
 pub(crate) fn f32s(bytes: &[u8]) -> Vec<f32> {
-    bytes.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()
+    if cfg!(target_endian = "little") {
+        // A plain copy (memcpy) whatever the alignment: the hot part of `Vgg::load`.
+        bytemuck::pod_collect_to_vec(&bytes[..bytes.len() / 4 * 4])
+    } else {
+        bytes.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()
+    }
 }
