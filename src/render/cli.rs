@@ -12,12 +12,15 @@ use std::path::{Path, PathBuf};
 #[command(name = "render", about = "Headless views of a textured mesh and a contact sheet")]
 pub struct Args {
     /// A synth output directory (mesh.glb, texture.png), a .glb/.gltf, or an .obj with UVs.
-    pub input: PathBuf,
+    /// With --compare it may be left out: the mesh is then the first compared entry's.
+    #[arg(required_unless_present = "compare")]
+    pub input: Option<PathBuf>,
     /// Texture to put on the mesh (PNG/JPEG, a synth output directory, or a GLB's embedded one);
     /// overrides the input's own.
     #[arg(long)]
     pub texture: Option<PathBuf>,
-    /// Render each of these textures on the mesh, one labelled row each, into one sheet.
+    /// Render each of these textures on the mesh, one labelled row each, into one sheet (images,
+    /// synth output directories or GLBs, whose texture is taken).
     #[arg(long, num_args = 1.., value_name = "TEXTURE")]
     pub compare: Vec<PathBuf>,
     /// Number of views, evenly around the vertical axis.
@@ -150,7 +153,12 @@ pub fn main(args: Args) -> Result<serde_json::Value> {
         supersample: args.supersample,
     };
     super::check_options(&opts)?;
-    let scene = load_input(&args.input)?;
+    let input = match (&args.input, args.compare.first()) {
+        (Some(i), _) => i.clone(),
+        (None, Some(first)) => first.clone(),
+        (None, None) => return Err(Error::input("render", "no INPUT mesh given")),
+    };
+    let scene = load_input(&input)?;
     let mut textures: Vec<(String, RgbaImage)> = Vec::new();
     for t in &args.compare {
         textures.push((t.display().to_string(), load_texture(t)?));
@@ -160,15 +168,15 @@ pub fn main(args: Args) -> Result<serde_json::Value> {
         None => scene.texture.clone(),
     };
     if args.compare.is_empty() {
-        if own.is_none() && extension(&args.input) == "obj" {
-            return Err(Error::input(&args.input, "an OBJ carries no texture; pass --texture IMAGE"));
+        if own.is_none() && extension(&input) == "obj" {
+            return Err(Error::input(&input, "an OBJ carries no texture; pass --texture IMAGE"));
         }
     }
     let needs_uvs = if args.compare.is_empty() { own.is_some() } else { true };
     if needs_uvs && !scene.has_uvs {
-        return Err(Error::input(&args.input, "mesh has no texture coordinates (UVs); unwrap it first"));
+        return Err(Error::input(&input, "mesh has no texture coordinates (UVs); unwrap it first"));
     }
-    let out = args.out.clone().unwrap_or_else(|| default_out(&args.input));
+    let out = args.out.clone().unwrap_or_else(|| default_out(&input));
     std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
 
     let gpu = Gpu::new()?;

@@ -5,7 +5,7 @@
 //! on every run of the same machine.
 
 use super::camera::Camera;
-use super::scene::{Scene, Vertex};
+use super::scene::{Scene, Vertex, Wrap};
 use crate::error::{Error, Result};
 use image::RgbaImage;
 use wgpu::util::DeviceExt;
@@ -46,7 +46,6 @@ pub struct Gpu {
     pub max_texture_dim: u32,
     pipeline: wgpu::RenderPipeline,
     layout: wgpu::BindGroupLayout,
-    sampler: wgpu::Sampler,
 }
 
 pub struct GpuMesh {
@@ -57,6 +56,7 @@ pub struct GpuMesh {
 
 pub struct GpuTexture {
     view: wgpu::TextureView,
+    sampler: wgpu::Sampler,
 }
 
 impl Gpu {
@@ -172,19 +172,8 @@ impl Gpu {
             multiview_mask: None,
             cache: None,
         });
-        // Trilinear: linear within and between mip levels. Repeat is glTF's default wrap.
-        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some("albedo"),
-            address_mode_u: wgpu::AddressMode::Repeat,
-            address_mode_v: wgpu::AddressMode::Repeat,
-            address_mode_w: wgpu::AddressMode::Repeat,
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            mipmap_filter: wgpu::MipmapFilterMode::Linear,
-            ..Default::default()
-        });
         let max_texture_dim = limits.max_texture_dimension_2d;
-        Ok(Gpu { device, queue, info, max_texture_dim, pipeline, layout, sampler })
+        Ok(Gpu { device, queue, info, max_texture_dim, pipeline, layout })
     }
 
     /// One line naming the adapter, for stderr and the JSON summary.
@@ -207,7 +196,7 @@ impl Gpu {
     }
 
     /// Upload a mip chain (level 0 first, each level half the previous, as `mips::chain` builds).
-    pub fn upload_texture(&self, levels: &[RgbaImage]) -> GpuTexture {
+    pub fn upload_texture(&self, levels: &[RgbaImage], wrap: [Wrap; 2]) -> GpuTexture {
         let (w, h) = levels[0].dimensions();
         let data: Vec<u8> = levels.iter().flat_map(|l| l.as_raw().iter().copied()).collect();
         let texture = self.device.create_texture_with_data(
@@ -225,7 +214,23 @@ impl Gpu {
             wgpu::util::TextureDataOrder::LayerMajor,
             &data,
         );
-        GpuTexture { view: texture.create_view(&Default::default()) }
+        let mode = |w: Wrap| match w {
+            Wrap::Repeat => wgpu::AddressMode::Repeat,
+            Wrap::MirroredRepeat => wgpu::AddressMode::MirrorRepeat,
+            Wrap::ClampToEdge => wgpu::AddressMode::ClampToEdge,
+        };
+        // Trilinear: linear within and between mip levels.
+        let sampler = self.device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("albedo"),
+            address_mode_u: mode(wrap[0]),
+            address_mode_v: mode(wrap[1]),
+            address_mode_w: wgpu::AddressMode::ClampToEdge,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            mipmap_filter: wgpu::MipmapFilterMode::Linear,
+            ..Default::default()
+        });
+        GpuTexture { view: texture.create_view(&Default::default()), sampler }
     }
 
     /// Render `cameras` in order; each image is `settings.size`² RGBA8, sRGB-encoded.
@@ -268,7 +273,7 @@ impl Gpu {
                     }),
                 },
                 wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&texture.view) },
-                wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&self.sampler) },
+                wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&texture.sampler) },
             ],
         });
         let extent = wgpu::Extent3d { width: s.size, height: s.size, depth_or_array_layers: 1 };

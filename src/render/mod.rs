@@ -62,6 +62,7 @@ pub struct Prepared<'g> {
     mesh: gpu::GpuMesh,
     cameras: Vec<camera::Camera>,
     base_color: [f32; 3],
+    wrap: [scene::Wrap; 2],
 }
 
 impl<'g> Prepared<'g> {
@@ -72,6 +73,7 @@ impl<'g> Prepared<'g> {
             mesh: gpu.upload_mesh(scene),
             cameras: camera::orbit(c, r, opts.views, opts.elevation_deg),
             base_color: scene.base_color,
+            wrap: scene.wrap,
         }
     }
 
@@ -83,7 +85,7 @@ impl<'g> Prepared<'g> {
     pub fn render(&self, texture: Option<&RgbaImage>, opts: &Options) -> Result<Vec<RgbImage>> {
         let white = RgbaImage::from_pixel(1, 1, image::Rgba([255; 4]));
         let levels = mips::chain(texture.unwrap_or(&white), self.gpu.max_texture_dim);
-        let tex = self.gpu.upload_texture(&levels);
+        let tex = self.gpu.upload_texture(&levels, self.wrap);
         let ss = opts.supersample.max(1);
         let lut = mips::srgb_table();
         let bg = opts.background.map(|c| lut[c as usize] as f64);

@@ -31,6 +31,27 @@ pub struct Scene {
     pub texture: Option<Image>,
     /// The material's base-colour factor (linear RGB), 1 when the source has none.
     pub base_color: [f32; 3],
+    /// Texture wrapping along u and v (the glTF sampler's; repeat otherwise).
+    pub wrap: [Wrap; 2],
+}
+
+/// How texture coordinates outside [0,1] are mapped.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Wrap {
+    #[default]
+    Repeat,
+    MirroredRepeat,
+    ClampToEdge,
+}
+
+impl From<gltf::texture::WrappingMode> for Wrap {
+    fn from(m: gltf::texture::WrappingMode) -> Wrap {
+        match m {
+            gltf::texture::WrappingMode::Repeat => Wrap::Repeat,
+            gltf::texture::WrappingMode::MirroredRepeat => Wrap::MirroredRepeat,
+            gltf::texture::WrappingMode::ClampToEdge => Wrap::ClampToEdge,
+        }
+    }
 }
 
 impl Scene {
@@ -111,7 +132,11 @@ pub fn load_gltf(path: &Path) -> Result<Scene> {
                 }
                 let idx = info.texture().source().index();
                 match texture_index {
-                    None => texture_index = Some(idx),
+                    None => {
+                        texture_index = Some(idx);
+                        let sampler = info.texture().sampler();
+                        scene.wrap = [sampler.wrap_s().into(), sampler.wrap_t().into()];
+                    }
                     Some(t) if t != idx => eprintln!(
                         "render: {}: primitives use different base-colour images; rendering all with image {t}",
                         path.display()
@@ -189,49 +214,16 @@ fn gltf_image_to_rgba(img: &gltf::image::Data) -> std::result::Result<Image, Str
     Image::from_raw(w, h, rgba).ok_or_else(|| "base-colour image has the wrong size".into())
 }
 
-/// Load an OBJ (all its objects, triangulated) with its UVs.
+/// Load an OBJ through the shared mesh loader (welded, cleaned, UVs per corner).
 pub fn load_obj(path: &Path) -> Result<Scene> {
-    let opts = tobj::LoadOptions { single_index: true, triangulate: true, ..Default::default() };
-    let (models, _) = tobj::load_obj(path, &opts).map_err(|e| Error::input(path, format!("cannot read OBJ: {e}")))?;
-    let mut scene = Scene { base_color: [1.0; 3], has_uvs: true, ..Default::default() };
-    let mut any_normals_missing = false;
-    for m in &models {
-        let mesh = &m.mesh;
-        let base = scene.vertices.len() as u32;
-        let nv = mesh.positions.len() / 3;
-        if mesh.texcoords.len() != nv * 2 {
-            scene.has_uvs = false;
-        }
-        if mesh.normals.len() != nv * 3 {
-            any_normals_missing = true;
-        }
-        for k in 0..nv {
-            let p = &mesh.positions[3 * k..3 * k + 3];
-            let normal = if mesh.normals.len() == nv * 3 {
-                Vec3::new(mesh.normals[3 * k] as f32, mesh.normals[3 * k + 1] as f32, mesh.normals[3 * k + 2] as f32)
-                    .normalize_or_zero()
-                    .to_array()
-            } else {
-                [0.0; 3]
-            };
-            let uv = if mesh.texcoords.len() == nv * 2 {
-                [mesh.texcoords[2 * k] as f32, mesh.texcoords[2 * k + 1] as f32]
-            } else {
-                [0.0; 2]
-            };
-            scene.vertices.push(Vertex { position: [p[0] as f32, p[1] as f32, p[2] as f32], normal, uv });
-        }
-        scene.indices.extend(mesh.indices.iter().map(|&i| i + base));
-    }
-    if any_normals_missing || scene.vertices.iter().any(|v| v.normal == [0.0; 3]) {
-        fill_missing_normals(&mut scene);
-    }
-    scene.check(path)
+    let mesh = crate::mesh::load(path)?;
+    from_mesh(&mesh).check(path)
 }
 
 /// Build a scene from the shared mesh model (welded positions, per-corner UVs).
 pub fn from_mesh(mesh: &crate::mesh::Mesh) -> Scene {
     let mut scene = Scene { base_color: [1.0; 3], has_uvs: mesh.has_uvs(), ..Default::default() };
+    // One vertex per corner: simple, and UV seams need split vertices anyway.
     for (f, t) in mesh.triangles.iter().enumerate() {
         for c in 0..3 {
             let p = mesh.positions[t[c] as usize].as_vec3();

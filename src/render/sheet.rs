@@ -35,12 +35,25 @@ pub fn compare(rows: &[(String, Vec<RgbImage>)], background: [u8; 3]) -> RgbImag
     let ink = contrast_ink(background);
     for (r, (label, views)) in rows.iter().enumerate() {
         let top = r as u32 * (h + strip);
-        draw_text(&mut sheet, label, 2 * scale, top + 2 * scale, scale, ink);
+        let fit = ((w * cols).saturating_sub(4 * scale) / (8 * scale)) as usize;
+        draw_text(&mut sheet, &fit_label(label, fit), 2 * scale, top + 2 * scale, scale, ink);
         for (c, v) in views.iter().enumerate() {
             image::imageops::replace(&mut sheet, v, (c as u32 * w) as i64, (top + strip) as i64);
         }
     }
     sheet
+}
+
+/// `label` if it has at most `max` characters, else its end behind "...": the end of a path
+/// is the part that tells compared entries apart.
+pub fn fit_label(label: &str, max: usize) -> String {
+    let n = label.chars().count();
+    if n <= max {
+        return label.to_string();
+    }
+    let keep = max.saturating_sub(3);
+    let tail: String = label.chars().skip(n - keep).collect();
+    format!("...{tail}")
 }
 
 /// Black on light backgrounds, white on dark ones.

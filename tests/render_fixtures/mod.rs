@@ -56,6 +56,7 @@ pub fn quad(h: f32, z: f32) -> Scene {
         has_uvs: true,
         texture: None,
         base_color: [1.0; 3],
+        wrap: Default::default(),
     }
 }
 
@@ -92,6 +93,7 @@ pub fn cube_scene() -> Scene {
         has_uvs: true,
         texture: None,
         base_color: [1.0; 3],
+        wrap: Default::default(),
     }
 }
 
