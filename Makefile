@@ -56,7 +56,7 @@ $(WEIGHTS):
 endif
 
 test: build $(WEIGHTS) vulkan
-	$(CARGO) test --release
+	$(CARGO) test --release --no-fail-fast
 
 # ---- the pipeline ------------------------------------------------------------------------
 name = $(basename $(notdir $(1)))
