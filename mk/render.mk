@@ -3,7 +3,7 @@
 
 # Install lavapipe (Mesa's CPU Vulkan driver) when no Vulkan ICD is present.
 vulkan:
-	@if ls /usr/share/vulkan/icd.d/*.json /etc/vulkan/icd.d/*.json 2>/dev/null | grep -q .; then \
+	@if [ -n "$$(ls /usr/share/vulkan/icd.d/*.json /etc/vulkan/icd.d/*.json 2>/dev/null)" ]; then \
 	  echo "vulkan: ICD present"; \
 	else \
 	  echo "vulkan: no Vulkan ICD, installing mesa-vulkan-drivers (lavapipe)"; \
