@@ -108,14 +108,19 @@ include $(sort $(wildcard mk/*.mk))
 DEMO_MESH   ?= $(ASSETS)/meshes/spot.obj
 DEMO_STYLES ?= $(ASSETS)/styles/pebbles.jpg $(ASSETS)/styles/starry_night.jpg
 DEMO_RES    ?= 256
-DEMO_STEPS  ?= 500
+# 200 steps with the learning-rate halvings scaled from 200,400 of 500: the demo must finish in
+# 15 minutes on a 2-core machine, set-up included. `make demo DEMO_STEPS=500 DEMO_MILESTONES=200,400`
+# runs the paper's schedule.
+DEMO_STEPS  ?= 200
+DEMO_MILESTONES ?= 80,160
 DEMO_OUT    ?= $(OUT)/demo
 .PHONY: demo
 demo: build vulkan $(WEIGHTS)
 	@for s in $(DEMO_STYLES); do \
 	  echo "== demo: $$(basename $$s) on $$(basename $(DEMO_MESH)) at $(DEMO_RES)² ==" >&2; \
 	  $(MAKE) --no-print-directory textures MESH=$(DEMO_MESH) STYLE=$$s RES=$(DEMO_RES) \
-	    STEPS=$(DEMO_STEPS) OUT=$(DEMO_OUT)/$$(basename $${s%.*}) || exit 1; \
+	    STEPS=$(DEMO_STEPS) SYNTH_FLAGS="--milestones $(DEMO_MILESTONES)" \
+	    OUT=$(DEMO_OUT)/$$(basename $${s%.*}) || exit 1; \
 	done
 	$(BIN)/render --compare $(foreach s,$(DEMO_STYLES),$(DEMO_OUT)/$(call name,$(s))/$(call name,$(DEMO_MESH))/$(DEMO_RES)/$(call name,$(s))) \
 	  --views 4 --size 384 --out $(DEMO_OUT) > $(DEMO_OUT)/compare.json
