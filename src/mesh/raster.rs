@@ -8,10 +8,17 @@
 //! (including chart boundaries) maps into a covered texel, and a triangle whose UV area is zero
 //! still covers the texels its segment or point touches.
 //!
+//! Contacts are decided with a tolerance of [`CONTACT_EPS`] texels: a triangle that touches a
+//! texel exactly at an edge or corner is counted even when rounding puts the computed contact
+//! a hair outside, so the rule stays conservative in floating point.
+//!
 //! Per texel row, the triangle clipped to the row's closed strip is a convex polygon; the texels
 //! of that row it touches are exactly those whose x-interval meets the polygon's x-range.
 
 use glam::DVec2;
+
+/// Contact tolerance, in texels (see the module docs).
+pub const CONTACT_EPS: f64 = 1e-9;
 
 /// Call `texel(x, y)` for every texel of a `width`×`height` texture that the closed UV triangle
 /// `uv` touches (each texel once, rows top to bottom). Texels outside the texture are skipped.
@@ -30,13 +37,14 @@ pub fn for_each_texel_px(p: [DVec2; 3], width: u32, height: u32, mut texel: impl
     let min_y = p[0].y.min(p[1].y).min(p[2].y);
     let max_y = p[0].y.max(p[1].y).max(p[2].y);
     // Rows [y, y+1] with y ≤ max_y and y+1 ≥ min_y.
-    let y_first = ((min_y.ceil() - 1.0).max(0.0)) as i64;
-    let y_last = (max_y.floor()).min(h - 1.0) as i64;
+    let e = CONTACT_EPS;
+    let y_first = (((min_y - e).ceil() - 1.0).max(0.0)) as i64;
+    let y_last = ((max_y + e).floor()).min(h - 1.0) as i64;
     for y in y_first..=y_last {
-        let (y0, y1) = (y as f64, y as f64 + 1.0);
+        let (y0, y1) = (y as f64 - e, y as f64 + 1.0 + e);
         let Some((x_lo, x_hi)) = strip_x_range(&p, y0, y1) else { continue };
-        let x_first = ((x_lo.ceil() - 1.0).max(0.0)) as i64;
-        let x_last = (x_hi.floor()).min(w - 1.0) as i64;
+        let x_first = (((x_lo - e).ceil() - 1.0).max(0.0)) as i64;
+        let x_last = ((x_hi + e).floor()).min(w - 1.0) as i64;
         for x in x_first..=x_last {
             texel(x as u32, y as u32);
         }
