@@ -22,7 +22,8 @@ const MAX_DEPTH: usize = 512;
 /// directory); with `None`, only embedded and data-URI buffers can be read.
 pub fn parse(bytes: &[u8], path: &Path, base: Option<&Path>) -> Result<RawMesh> {
     let bad = |e: &dyn std::fmt::Display| Error::input(path, format!("not a readable glTF file: {e}"));
-    let gltf = ::gltf::Gltf::from_slice(bytes).map_err(|e| bad(&e))?;
+    let gltf = ::gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| bad(&e))?;
+    validate(gltf.document.as_json()).map_err(|e| bad(&e))?;
     let document = gltf.document;
     let buffers = ::gltf::import_buffers(&document, base, gltf.blob).map_err(|e| bad(&e))?;
 
@@ -131,5 +132,31 @@ fn assemble(mode: Mode, ix: &[u32]) -> Vec<[u32; 3]> {
             .collect(),
         Mode::TriangleFan => (2..ix.len()).map(|i| [ix[0], ix[i - 1], ix[i]]).collect(),
         _ => Vec::new(),
+    }
+}
+
+/// The gltf crate's validation, run here because its own indexes a primitive's POSITION
+/// accessor before checking that it exists (a panic on such files, found by fuzzing).
+fn validate(root: &::gltf::json::Root) -> std::result::Result<(), String> {
+    use ::gltf::json::validation::{Checked, Validate};
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            for (semantic, accessor) in &prim.attributes {
+                if accessor.value() >= root.accessors.len() {
+                    let name = match semantic {
+                        Checked::Valid(s) => s.to_string(),
+                        Checked::Invalid => "?".into(),
+                    };
+                    return Err(format!("meshes[{m}].primitives[{p}].attributes[{name}]: no such accessor"));
+                }
+            }
+        }
+    }
+    let mut errors = Vec::new();
+    root.validate(root, ::gltf::json::Path::new, &mut |path, error| errors.push(format!("{}: {error}", path())));
+    match errors.first() {
+        None => Ok(()),
+        Some(first) if errors.len() == 1 => Err(format!("invalid: {first}")),
+        Some(first) => Err(format!("invalid: {first} (and {} more problems)", errors.len() - 1)),
     }
 }
