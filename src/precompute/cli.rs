@@ -66,7 +66,10 @@ pub fn run(req: &Request) -> Result<serde_json::Value> {
             Error::Internal(m) => Error::input(&inp.obj, m),
             e => e,
         })?;
+        let t = Instant::now();
         file::write(&path, &key, &inp.upstream_key, &params, &c)?;
+        let phases: Vec<String> = c.timings.iter().map(|(n, s)| format!("{n} {s:.2}")).collect();
+        eprintln!("precompute: phases (s): {}, write {:.2}", phases.join(", "), t.elapsed().as_secs_f64());
     }
     let p = Precompute::open(&path)?;
     let t = p.tables();

@@ -134,6 +134,17 @@ pub struct Computed {
     /// Per level, the level-0 texel representing each item (identity at level 0).
     pub representative: Vec<Vec<u32>>,
     pub stats: Vec<LevelStats>,
+    /// Wall time of each phase (name, seconds), for the log and the benchmark.
+    pub timings: Vec<(String, f64)>,
+}
+
+struct Clock(std::time::Instant, Vec<(String, f64)>);
+impl Clock {
+    fn lap(&mut self, name: impl Into<String>) {
+        let now = std::time::Instant::now();
+        self.1.push((name.into(), (now - self.0).as_secs_f64()));
+        self.0 = now;
+    }
 }
 
 /// Compute every table for `mesh` (which must have UVs) in memory.
@@ -151,16 +162,20 @@ pub fn compute(mesh: &Mesh, params: &Params) -> Result<Computed> {
     if mesh.positions.iter().any(|p| !p.is_finite()) || mesh.uvs.iter().any(|p| !p.is_finite()) {
         return Err(Error::Internal("mesh has non-finite positions or UVs".into()));
     }
+    let mut clock = Clock(std::time::Instant::now(), Vec::new());
     let topo = mesh.topology();
     let surf = Surface::new(mesh, &topo.links);
     let face_chart = texels::charts(mesh, &topo.links);
     let s = texels::texel_size(mesh, w, h)
         .ok_or_else(|| Error::Internal("no triangle has both a world and a UV area".into()))?;
+    clock.lap("topology");
     let tex = texels::rasterize(mesh, w, h)?;
+    clock.lap("rasterize");
     let n = tex.pixel.len();
     let texel_chart: Vec<u32> = tex.point.iter().map(|p| face_chart[p.face as usize]).collect();
     let texel_position: Vec<DVec3> = tex.point.par_iter().map(|&p| surf.position(p)).collect();
     let texel_frame = frames::frames(mesh, &surf, &tex.point, params.tangents);
+    clock.lap("frames");
     let look = taps::Lookup { mesh, width: w, height: h, at_pixel: &tex.at_pixel, face_chart: &face_chart, texel_chart: &texel_chart };
 
     // Level 0: bilinear taps.
@@ -191,6 +206,7 @@ pub fn compute(mesh: &Mesh, params: &Params) -> Result<Computed> {
             }
             *valid = bits;
         });
+    clock.lap("level0 walks");
     let mut stats0 = LevelStats { items: n as u64, taps: (n * (TAPS - 1)) as u64, ..Default::default() };
     for (t, &bits) in valid0.iter().enumerate() {
         for k in (0..TAPS).filter(|&k| k != CENTRE && bits & (1 << k) == 0) {
@@ -222,8 +238,10 @@ pub fn compute(mesh: &Mesh, params: &Params) -> Result<Computed> {
     let g0 = Graph::symmetric(rows);
     stats0.graph_edges = g0.edges() as u64;
     drop(valid0);
+    clock.lap("level0 graph");
 
     let mut levels = vec![LevelOwned::from_forward(n, CORNERS, idx0, Some(wt0))];
+    clock.lap("level0 transpose");
     let mut poolings = Vec::new();
     let mut graphs = vec![g0];
     let mut representative: Vec<Vec<u32>> = vec![(0..n as u32).collect()];
@@ -241,6 +259,7 @@ pub fn compute(mesh: &Mesh, params: &Params) -> Result<Computed> {
         let g_next = graphs[l].contract(&groups.offsets, &groups.members, &groups.group_of);
         let rep_next: Vec<u32> = groups.centre_item.iter().map(|&c| reps[c as usize]).collect();
         texel_group.par_iter_mut().for_each(|g| *g = groups.group_of[*g as usize]);
+        clock.lap(format!("level{} pooling", l + 1));
         let sl = s * 2f64.powi(l as i32 + 1);
         let per_group: Vec<deeper::GroupTaps> = (0..m)
             .into_par_iter()
@@ -264,6 +283,7 @@ pub fn compute(mesh: &Mesh, params: &Params) -> Result<Computed> {
         representative.push(rep_next);
         stats.push(st);
         texel_size.push(sl);
+        clock.lap(format!("level{} taps", l + 1));
     }
 
     let tables = SurfaceTablesOwned { width: w, height: h, texel_pixel: tex.pixel, levels, poolings };
@@ -279,5 +299,6 @@ pub fn compute(mesh: &Mesh, params: &Params) -> Result<Computed> {
         graphs,
         representative,
         stats,
+        timings: clock.1,
     })
 }
