@@ -45,6 +45,7 @@ pub fn run(req: &Request) -> Result<serde_json::Value> {
     let entry = Entry::lock(&root, "precompute", &key)?;
     let path = entry.path(FILE_NAME);
     let mut reused = false;
+    let mut computed = None;
     if entry.has_all(&[FILE_NAME]) {
         match Precompute::open(&path) {
             Ok(_) => reused = true,
@@ -70,11 +71,16 @@ pub fn run(req: &Request) -> Result<serde_json::Value> {
         file::write(&path, &key, &inp.upstream_key, &params, &c)?;
         let phases: Vec<String> = c.timings.iter().map(|(n, s)| format!("{n} {s:.2}")).collect();
         eprintln!("precompute: phases (s): {}, write {:.2}", phases.join(", "), t.elapsed().as_secs_f64());
+        computed = Some(c);
     }
-    let p = Precompute::open(&path)?;
-    let t = p.tables();
-    let stats = p.stats();
-    let groups: Vec<usize> = t.levels.iter().map(|l| l.count).collect();
+    let (groups, stats, texel_size) = match &computed {
+        Some(c) => (c.tables.levels.iter().map(|l| l.count).collect::<Vec<_>>(), c.stats.clone(), json!(c.texel_size)),
+        None => {
+            let p = Precompute::open(&path)?;
+            let g = p.tables().levels.iter().map(|l| l.count).collect();
+            (g, p.stats(), p.meta()["texel_size"].clone())
+        }
+    };
     let seconds = started.elapsed().as_secs_f64();
     if !reused {
         eprintln!("precompute: {} texels, groups per level {:?}, {:.2} s -> {}", groups[0], groups, seconds, path.display());
@@ -91,7 +97,7 @@ pub fn run(req: &Request) -> Result<serde_json::Value> {
         "groups": groups,
         "invalid_taps": stats.iter().map(|s| s.failed).collect::<Vec<_>>(),
         "overshoot_corrections": stats.iter().map(|s| s.corrected).collect::<Vec<_>>(),
-        "texel_size": p.meta()["texel_size"],
+        "texel_size": texel_size,
         "seconds": seconds,
     }))
 }

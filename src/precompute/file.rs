@@ -123,7 +123,11 @@ pub struct Header {
 
 enum Data<'a> {
     Borrowed(&'a [u8]),
-    Owned(Vec<u8>),
+    U8(Vec<u8>),
+    U32(Vec<u32>),
+    U64(Vec<u64>),
+    F32(Vec<f32>),
+    F64(Vec<f64>),
 }
 
 struct Out<'a> {
@@ -137,7 +141,11 @@ impl Out<'_> {
     fn bytes(&self) -> &[u8] {
         match &self.data {
             Data::Borrowed(b) => b,
-            Data::Owned(v) => v,
+            Data::U8(v) => v,
+            Data::U32(v) => bytemuck::cast_slice(v),
+            Data::U64(v) => bytemuck::cast_slice(v),
+            Data::F32(v) => bytemuck::cast_slice(v),
+            Data::F64(v) => bytemuck::cast_slice(v),
         }
     }
 }
@@ -146,8 +154,38 @@ fn borrowed<'a, T: Elem>(name: impl Into<String>, shape: &[usize], v: &'a [T]) -
     Out { name: name.into(), dtype: T::DTYPE, shape: shape.iter().map(|&s| s as u64).collect(), data: Data::Borrowed(bytemuck::cast_slice(v)) }
 }
 
-fn owned<T: Elem>(name: impl Into<String>, shape: &[usize], v: Vec<T>) -> Out<'static> {
-    Out { name: name.into(), dtype: T::DTYPE, shape: shape.iter().map(|&s| s as u64).collect(), data: Data::Owned(bytemuck::cast_slice(&v).to_vec()) }
+/// Types that own their section's storage without a copy.
+trait IntoData: Elem {
+    fn data(v: Vec<Self>) -> Data<'static>;
+}
+impl IntoData for u8 {
+    fn data(v: Vec<Self>) -> Data<'static> {
+        Data::U8(v)
+    }
+}
+impl IntoData for u32 {
+    fn data(v: Vec<Self>) -> Data<'static> {
+        Data::U32(v)
+    }
+}
+impl IntoData for u64 {
+    fn data(v: Vec<Self>) -> Data<'static> {
+        Data::U64(v)
+    }
+}
+impl IntoData for f32 {
+    fn data(v: Vec<Self>) -> Data<'static> {
+        Data::F32(v)
+    }
+}
+impl IntoData for f64 {
+    fn data(v: Vec<Self>) -> Data<'static> {
+        Data::F64(v)
+    }
+}
+
+fn owned<T: IntoData>(name: impl Into<String>, shape: &[usize], v: Vec<T>) -> Out<'static> {
+    Out { name: name.into(), dtype: T::DTYPE, shape: shape.iter().map(|&s| s as u64).collect(), data: T::data(v) }
 }
 
 fn align(x: usize) -> usize {
@@ -181,8 +219,8 @@ fn sections<'a>(key: &str, upstream: &str, params: &Params, c: &'a Computed) -> 
     let n = t.texel_pixel.len();
     let l = t.levels.len();
     let mut v = Vec::new();
-    v.push(owned("meta", &[0], serde_json::to_vec(&meta_json(key, upstream, params, c)).unwrap_or_default()));
-    v.last_mut().unwrap().shape = vec![v.last().unwrap().bytes().len() as u64];
+    let meta = serde_json::to_vec(&meta_json(key, upstream, params, c)).unwrap_or_default();
+    v.push(owned("meta", &[meta.len()], meta));
     v.push(owned("stats", &[l, LevelStats::FIELDS.len()], c.stats.iter().flat_map(|s| s.to_array()).collect::<Vec<u64>>()));
     v.push(borrowed("texel_size", &[l], &c.texel_size));
     let m = &c.mesh;

@@ -31,26 +31,28 @@ impl Graph {
         self.neighbours.len() / 2
     }
 
-    /// The symmetric closure of directed rows (each row: any order, duplicates and self-loops
-    /// allowed).
-    pub fn symmetric(rows: Vec<Vec<u32>>) -> Graph {
-        let n = rows.len();
-        // Forward CSR (sorted, deduplicated, no self-loops).
-        let rows: Vec<Vec<u32>> = rows
-            .into_par_iter()
-            .enumerate()
-            .map(|(i, mut r)| {
-                r.sort_unstable();
-                r.dedup();
-                r.retain(|&j| j as usize != i);
-                r
-            })
-            .collect();
-        // Reverse edges by counting sort (rows are visited in order, so reverse rows come out
-        // sorted).
+    /// The symmetric closure of directed rows given as fixed-stride slots: row i is
+    /// `slots[i*stride..][..len[i]]` (any order, duplicates and self-loops allowed).
+    pub fn symmetric(n: usize, stride: usize, mut slots: Vec<u32>, len: &[u8]) -> Graph {
+        // Forward rows: sorted, deduplicated, no self-loops (in place, row length rewritten).
+        let mut flen = vec![0u32; n];
+        slots.par_chunks_mut(stride.max(1)).zip(flen.par_iter_mut()).enumerate().for_each(|(i, (row, fl))| {
+            let r = &mut row[..len[i] as usize];
+            r.sort_unstable();
+            let mut k = 0;
+            for j in 0..r.len() {
+                if r[j] as usize != i && (k == 0 || r[k - 1] != r[j]) {
+                    r[k] = r[j];
+                    k += 1;
+                }
+            }
+            *fl = k as u32;
+        });
+        let fwd = |i: usize| &slots[i * stride..i * stride + flen[i] as usize];
+        // Reverse edges by counting sort (rows visited in order, so reverse rows come out sorted).
         let mut roff = vec![0u32; n + 1];
-        for r in &rows {
-            for &j in r {
+        for i in 0..n {
+            for &j in fwd(i) {
                 roff[j as usize + 1] += 1;
             }
         }
@@ -59,35 +61,51 @@ impl Graph {
         }
         let mut fill = roff[..n].to_vec();
         let mut rev = vec![0u32; roff[n] as usize];
-        for (i, r) in rows.iter().enumerate() {
-            for &j in r {
+        for i in 0..n {
+            for &j in fwd(i) {
                 rev[fill[j as usize] as usize] = i as u32;
                 fill[j as usize] += 1;
             }
         }
-        let merged: Vec<Vec<u32>> = rows
+        drop(fill);
+        // Merge forward and reverse rows, in parallel chunks concatenated in order.
+        const CHUNK: usize = 4096;
+        let parts: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(CHUNK))
             .into_par_iter()
-            .enumerate()
-            .map(|(i, f)| {
-                let b = &rev[roff[i] as usize..roff[i + 1] as usize];
-                let mut m = Vec::with_capacity(f.len() + b.len());
-                let (mut x, mut y) = (0, 0);
-                while x < f.len() || y < b.len() {
-                    let v = if y >= b.len() || (x < f.len() && f[x] <= b[y]) {
-                        x += 1;
-                        f[x - 1]
-                    } else {
-                        y += 1;
-                        b[y - 1]
-                    };
-                    if m.last() != Some(&v) {
-                        m.push(v);
+            .map(|c| {
+                let mut lens = Vec::with_capacity(CHUNK);
+                let mut data = Vec::with_capacity(CHUNK * 12);
+                for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                    let (f, b) = (fwd(i), &rev[roff[i] as usize..roff[i + 1] as usize]);
+                    let start = data.len();
+                    let (mut x, mut y) = (0, 0);
+                    while x < f.len() || y < b.len() {
+                        let v = if y >= b.len() || (x < f.len() && f[x] <= b[y]) {
+                            x += 1;
+                            f[x - 1]
+                        } else {
+                            y += 1;
+                            b[y - 1]
+                        };
+                        if data.len() == start || data.last() != Some(&v) {
+                            data.push(v);
+                        }
                     }
+                    lens.push((data.len() - start) as u32);
                 }
-                m
+                (lens, data)
             })
             .collect();
-        Graph::from_rows(&merged)
+        let mut offsets = Vec::with_capacity(n + 1);
+        offsets.push(0u32);
+        let mut neighbours = Vec::with_capacity(parts.iter().map(|p| p.1.len()).sum());
+        for (lens, data) in parts {
+            for l in lens {
+                offsets.push(offsets.last().unwrap() + l);
+            }
+            neighbours.extend_from_slice(&data);
+        }
+        Graph { offsets, neighbours }
     }
 
     fn from_rows(rows: &[Vec<u32>]) -> Graph {

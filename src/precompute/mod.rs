@@ -219,23 +219,25 @@ pub fn compute(mesh: &Mesh, params: &Params) -> Result<Computed> {
         }
         let _ = t;
     }
-    // Level-0 graph from valid taps.
-    let rows: Vec<Vec<u32>> = (0..n)
-        .into_par_iter()
-        .map(|t| {
-            let mut r = Vec::with_capacity(16);
-            for k in (0..TAPS).filter(|&k| k != CENTRE && valid0[t] & (1 << k) != 0) {
-                for c in 0..CORNERS {
-                    let slot = t * per + k * CORNERS + c;
-                    if wt0[slot] > 0.0 {
-                        r.push(idx0[slot]);
-                    }
+    // Level-0 graph from valid taps: up to 8 taps × 4 corners per texel.
+    const STRIDE: usize = (TAPS - 1) * CORNERS;
+    let mut slots = vec![0u32; n * STRIDE];
+    let mut lens = vec![0u8; n];
+    slots.par_chunks_mut(STRIDE).zip(lens.par_iter_mut()).enumerate().for_each(|(t, (row, len))| {
+        let mut k = 0;
+        for tap in (0..TAPS).filter(|&tap| tap != CENTRE && valid0[t] & (1 << tap) != 0) {
+            for c in 0..CORNERS {
+                let slot = t * per + tap * CORNERS + c;
+                if wt0[slot] > 0.0 {
+                    row[k] = idx0[slot];
+                    k += 1;
                 }
             }
-            r
-        })
-        .collect();
-    let g0 = Graph::symmetric(rows);
+        }
+        *len = k as u8;
+    });
+    let g0 = Graph::symmetric(n, STRIDE, slots, &lens);
+    drop(lens);
     stats0.graph_edges = g0.edges() as u64;
     drop(valid0);
     clock.lap("level0 graph");
