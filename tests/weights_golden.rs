@@ -4,7 +4,7 @@
 //! channel order, gives a different Gram and fails (checked below too).
 //!
 //! Needs `cache/weights/vgg16-imagenet.safetensors` (`make weights`; CI runs it first): skips
-//! with a message when it is absent.
+//! with a message when it is absent (fails under CI).
 
 use std::path::Path;
 use surftex::weights::{Arch, Preprocessing, Vgg};
@@ -82,7 +82,9 @@ fn rel_err(a: &[f64], b: &[f32]) -> f64 {
 #[test]
 fn block1_conv1_gram_matches_pytorch_golden() {
     if !Path::new(WEIGHTS).exists() {
-        eprintln!("SKIPPED: {WEIGHTS} is absent; run `make weights` first (CI does)");
+        // CI runs `make weights` first (`make test` depends on it): there, absence is a failure.
+        assert!(std::env::var_os("CI").is_none(), "CI without {WEIGHTS}: run `make weights`");
+        eprintln!("SKIPPED: {WEIGHTS} is absent; run `make weights` first");
         return;
     }
     let vgg = Vgg::load(Path::new(WEIGHTS)).expect("default weights load");

@@ -7,6 +7,7 @@
 
 pub mod native;
 pub mod onnx;
+pub(crate) mod keras;
 pub(crate) mod pickle;
 pub(crate) mod stack;
 pub(crate) mod statedict;
@@ -221,6 +222,7 @@ pub fn import_with(src: &Path, dst: &Path, opts: &ImportOptions) -> Result<serde
     let imported = match sniff(src)? {
         SourceFormat::Onnx => onnx::read(src)?,
         SourceFormat::Torch => torch::read(src)?,
+        SourceFormat::Keras => keras::read(src)?,
         SourceFormat::Safetensors => {
             if native::is_native(src)? {
                 native_as_imported(src)?
@@ -293,6 +295,7 @@ enum SourceFormat {
     Onnx,
     Torch,
     Safetensors,
+    Keras,
     Unknown(String),
 }
 
@@ -316,9 +319,7 @@ fn sniff(path: &Path) -> Result<SourceFormat> {
         return Ok(SourceFormat::Safetensors);
     }
     if head.starts_with(b"\x89HDF\r\n\x1a\n") {
-        return Ok(SourceFormat::Unknown(
-            "Keras .h5 (HDF5) files: not supported; export the model to ONNX (tf2onnx) and import that".into(),
-        ));
+        return Ok(SourceFormat::Keras);
     }
     // ONNX is a bare protobuf with no magic; a ModelProto starts with field 1 (ir_version,
     // varint: byte 0x08) in every exporter we know, and the extension says it anyway.
