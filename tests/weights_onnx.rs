@@ -54,6 +54,26 @@ fn imports_float16_vgg16() {
 }
 
 #[test]
+fn imports_external_data() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, vgg) = import(&fixture("vgg16_r32_external.onnx"), dir.path(), ImportOptions::default()).unwrap();
+    assert_matches_reference(&vgg, "vgg16");
+    // A location outside the model's directory is refused, not followed.
+    let p = dir.path().join("escape.onnx");
+    let mut m = ModelProto::decode(std::fs::read(fixture("vgg16_r32_external.onnx")).unwrap().as_slice()).unwrap();
+    for t in &mut m.graph.as_mut().unwrap().initializer {
+        for e in &mut t.external_data {
+            if e.key == "location" {
+                e.value = "../fixtures/weights/vgg16_r32_external.onnx.data".into();
+            }
+        }
+    }
+    std::fs::write(&p, m.encode_to_vec()).unwrap();
+    let msg = input_msg(import(&p, dir.path(), ImportOptions::default()));
+    assert!(msg.contains("outside the model's directory"), "{msg}");
+}
+
+#[test]
 fn refuses_wrong_arch_and_reduced_widths_by_default() {
     let dir = tempfile::tempdir().unwrap();
     let dst = dir.path().join("out.safetensors");

@@ -262,7 +262,7 @@ fn values(path: &Path, dir: &Path, t: &TensorProto) -> Result<Vec<f32>> {
         let off: usize = get("offset").map(|s| s.parse().unwrap_or(usize::MAX)).unwrap_or(0);
         let len: usize = get("length").map(|s| s.parse().unwrap_or(usize::MAX)).unwrap_or(all.len().saturating_sub(off));
         external = all
-            .get(off..off.checked_add(len).unwrap_or(usize::MAX))
+            .get(off..off.saturating_add(len))
             .ok_or_else(|| bad(format!("external data range {off}+{len} is outside {}", file.display())))?
             .to_vec();
         &external
