@@ -2,6 +2,7 @@
 //! networks, random weights), and the 2D network against a naive direct convolution.
 
 mod engine_util;
+mod synth_util;
 
 use engine_util::*;
 use surftex::engine::{CpuEngine, Domain, Engine, LayerSet, Network};
@@ -53,6 +54,20 @@ fn surface_gradient_matches_finite_differences() {
     let x = random_image(300, 3);
     let t = random_image(300, 4);
     fd_check(&mut engine, &x, &t);
+}
+
+#[test]
+fn mesh_gradient_matches_finite_differences() {
+    // The teapot's real tables at 64² (seams, mirrored taps, uneven groups), random weights.
+    let tmp = tempfile::tempdir().unwrap();
+    let path = synth_util::precompute_file(&synth_util::teapot(), 64, tmp.path());
+    let pre = surftex::precompute::Precompute::open(&path).unwrap();
+    let tables = pre.tables();
+    let vgg = random_vgg([6, 8, 8, 10, 10], 11);
+    let net = Network::new(&vgg, &LayerSet::All, "test").unwrap();
+    let n = tables.levels[0].count;
+    let mut engine = CpuEngine::new(&net, Domain::Surface(tables.clone())).unwrap();
+    fd_check(&mut engine, &random_image(n, 12), &random_image(n, 13));
 }
 
 #[test]
