@@ -15,20 +15,36 @@ use surftex::precompute::Precompute;
 use surftex::synth::{adam::Adam, checkpoint::Checkpoint, initial_texels, optimize, style_targets};
 use surftex::weights::Vgg;
 
-fn median_step(engine: &mut dyn Engine, targets: &[Gram], steps: usize) -> f64 {
+/// CPU seconds (user + system, all threads) of this process so far. On a shared machine the
+/// wall time depends on the neighbours; CPU time much less, so both are reported.
+fn cpu_seconds() -> f64 {
+    let s = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let f: Vec<&str> = s.rsplit(')').next().unwrap_or("").split_whitespace().collect();
+    let tick = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
+    (tick(11) + tick(12)) / 100.0
+}
+
+fn median(mut t: Vec<f64>) -> f64 {
+    t.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    t[t.len() / 2]
+}
+
+/// Median (wall, CPU) seconds per step.
+fn median_step(engine: &mut dyn Engine, targets: &[Gram], steps: usize) -> (f64, f64) {
     let n = engine.locations();
     let mut state = Checkpoint { step: 0, texels: initial_texels(n, 0), adam: Adam::new(n * 3), losses: vec![], fingerprint: String::new() };
-    let mut times = Vec::new();
-    let mut last = Instant::now();
+    let (mut times, mut cpu) = (Vec::new(), Vec::new());
+    let (mut last, mut last_cpu) = (Instant::now(), cpu_seconds());
     optimize(engine, targets, &mut state, steps + 1, 0.1, &[], |_| {
         times.push(last.elapsed().as_secs_f64());
+        cpu.push(cpu_seconds() - last_cpu);
         last = Instant::now();
+        last_cpu = cpu_seconds();
         Ok(())
     })
     .unwrap();
-    let mut t = times[1..].to_vec(); // the first step warms caches and the allocator
-    t.sort_by(|a, b| a.partial_cmp(b).unwrap());
-    t[t.len() / 2]
+    // The first step warms caches and the allocator.
+    (median(times[1..].to_vec()), median(cpu[1..].to_vec()))
 }
 
 fn main() {
@@ -53,7 +69,8 @@ fn main() {
                 "{}",
                 serde_json::json!({
                     "texels": n, "dense_side": side, "threads": rayon::current_num_threads(),
-                    "surface_seconds_per_step": surface_s, "dense2d_seconds_per_step": dense_s,
+                    "surface_seconds_per_step": surface_s.0, "dense2d_seconds_per_step": dense_s.0,
+                    "surface_cpu_seconds_per_step": surface_s.1, "dense2d_cpu_seconds_per_step": dense_s.1,
                 })
             );
         }

@@ -17,15 +17,19 @@ mesh=$assets/meshes/stanford-bunny.obj
 style=$assets/styles/pebbles.jpg
 field() { python3 -c 'import json,sys; print(json.loads(sys.argv[1])[sys.argv[2]])' "$1" "$2"; }
 
-tables() { # RES -> path of the bunny's precompute file
-    local u p
+out=$(mktemp -d)
+trap 'rm -rf "$out"' EXIT
+tables() { # RES -> the bunny's precompute JSON line in $out/RES.json
+    local u
     u=$("$bin/unwrap" "$mesh" --resolution "$1" --cache-dir "$cache")
-    p=$("$bin/precompute" "$(field "$u" obj)" --resolution "$1" --levels 6 --cache-dir "$cache")
-    field "$p" path
+    "$bin/precompute" "$(field "$u" obj)" --resolution "$1" --levels 6 --cache-dir "$cache" > "$out/$1.json"
 }
 echo "bench-synth: unwrap + precompute of the bunny at 256² and 1024² (cached)" >&2
-t256=$(tables 256)
-t1024=$(tables 1024)
+tables 256
+tables 1024
+t256=$(field "$(cat "$out/256.json")" path)
+t1024=$(field "$(cat "$out/1024.json")" path)
+texels1024=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["groups"][0])' "$out/1024.json")
 
 echo "bench-synth: speed ($threads threads)" >&2
 ours=$(RAYON_NUM_THREADS=$threads $cargo bench -q --bench synth -- speed "$t256" "$weights" 5)
@@ -33,15 +37,12 @@ texels=$(field "$ours" texels)
 torch=$("$py" benches/synth_torch_baseline.py --weights "$weights" --pixels "$texels" --threads "$threads" --steps 5)
 
 echo "bench-synth: peak RSS at 1024²" >&2
-out=$(mktemp -d)
-trap 'rm -rf "$out"' EXIT
 rss=$(python3 - "$bin/synth" "$t1024" "$style" --weights "$weights" --steps 2 --quiet --out "$out/m" <<'PY'
 import resource, subprocess, sys
 subprocess.run(sys.argv[1:], check=True, stdout=subprocess.DEVNULL)
 print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0)
 PY
 )
-texels1024=$("$bin/inspect" "$t1024" 2>/dev/null | python3 -c 'import json,sys; d=json.load(sys.stdin); print(d.get("texels", "?"))' || echo "?")
 
 echo "bench-synth: quality ($steps steps, surface and 2D)" >&2
 q=$(RAYON_NUM_THREADS=$threads $cargo bench -q --bench synth -- quality "$t256" "$style" "$weights" "$steps")
@@ -51,10 +52,12 @@ import json, sys
 ours, torch, rss, q = json.loads(sys.argv[1]), json.loads(sys.argv[2]), float(sys.argv[3]), json.loads(sys.argv[4])
 t1024, threads = sys.argv[5], sys.argv[6]
 s, d, p = ours["surface_seconds_per_step"], ours["dense2d_seconds_per_step"], torch["seconds_per_step"]
+sc, dc, pc = ours["surface_cpu_seconds_per_step"], ours["dense2d_cpu_seconds_per_step"], torch["cpu_seconds_per_step"]
 print(f"| figure | surftex | baseline | ratio | goal |")
 print(f"| --- | --- | --- | --- | --- |")
 print(f"| s/step, bunny 256² ({ours['texels']} texels, {threads} threads) | {s:.3f} | PyTorch {torch['torch']} dense 2D {torch['pixels']} px: {p:.3f} | {s/p:.2f}x | <= 1.25x |")
-print(f"| s/step, our dense 2D engine, same pixels | {d:.3f} | PyTorch: {p:.3f} | {d/p:.2f}x | |")
+print(f"| CPU s/step (all threads), same runs | {sc:.3f} | PyTorch: {pc:.3f} | {sc/pc:.2f}x | |")
+print(f"| s/step, our dense 2D engine, same pixels | {d:.3f} (CPU {dc:.3f}) | PyTorch: {p:.3f} (CPU {pc:.3f}) | {d/p:.2f}x | |")
 print(f"| peak RSS, bunny 1024² ({t1024} texels) | {rss:.0f} MB | paper: 2,422 MB VRAM | {rss/2422:.2f}x | <= 1500 MB |")
 print(f"| final loss, bunny 256², {q['steps']} steps | {q['surface_final_loss']:.4e} | 2D {q['dense_side']}² same engine: {q['dense2d_final_loss']:.4e} | {q['ratio']:.2f}x | ~1 |")
 PY
