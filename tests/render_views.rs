@@ -67,6 +67,21 @@ fn camera_frames_the_bounding_sphere_and_views_go_around_the_vertical_axis() {
 }
 
 #[test]
+fn cameras_straight_above_and_below_still_turn_with_the_view_index() {
+    for el in [90.0f32, -90.0] {
+        let cams = camera::orbit(Vec3::ZERO, 1.0, 4, el);
+        for c in &cams {
+            assert!(c.view_proj().to_cols_array().iter().all(|x| x.is_finite()), "elevation {el}");
+            let (x, y, _) = c.project(Vec3::ZERO, 100);
+            assert!((x - 50.0).abs() < 1e-3 && (y - 50.0).abs() < 1e-3);
+        }
+        // A point off-axis lands in a different place in each view.
+        let p: Vec<(f32, f32)> = cams.iter().map(|c| { let (x, y, _) = c.project(Vec3::new(0.5, 0.0, 0.0), 100); (x, y) }).collect();
+        assert!(p.windows(2).all(|w| (w[0].0 - w[1].0).abs() + (w[0].1 - w[1].1).abs() > 1.0), "{p:?}");
+    }
+}
+
+#[test]
 fn depth_test_keeps_the_nearer_surface_whatever_the_draw_order() {
     let gpu = Gpu::new().unwrap();
     // A small red quad in front of a large blue one, drawn first: without depth testing the
@@ -205,6 +220,11 @@ fn cli_renders_a_synth_directory_and_prints_one_json_line() {
     assert_eq!(sheet.get_pixel(0, 0).0, [0x33, 0x66, 0x99]);
     let names: Vec<String> = std::fs::read_dir(dir.path().join("views")).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
     assert!(names.iter().all(|n| !n.starts_with(".tmp")), "{names:?}");
+    // A second run (a new process, a new device) writes the same bytes.
+    let first = std::fs::read(dir.path().join("views/sheet.png")).unwrap();
+    let again = bin().arg(dir.path()).args(["--views", "3", "--size", "32", "--background", "#336699"]).output().unwrap();
+    assert!(again.status.success());
+    assert_eq!(std::fs::read(dir.path().join("views/sheet.png")).unwrap(), first);
 }
 
 #[test]

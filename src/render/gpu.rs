@@ -233,8 +233,17 @@ impl Gpu {
         GpuTexture { view: texture.create_view(&Default::default()), sampler }
     }
 
-    /// Render `cameras` in order; each image is `settings.size`² RGBA8, sRGB-encoded.
-    pub fn draw(&self, mesh: &GpuMesh, texture: &GpuTexture, base_color: [f32; 3], cameras: &[Camera], s: &DrawSettings) -> Result<Vec<RgbaImage>> {
+    /// Render `cameras` in order, handing each image (`settings.size`² RGBA8, sRGB-encoded) to
+    /// `sink` as its batch is read back, so that many views never sit in memory at full size.
+    pub fn draw(
+        &self,
+        mesh: &GpuMesh,
+        texture: &GpuTexture,
+        base_color: [f32; 3],
+        cameras: &[Camera],
+        s: &DrawSettings,
+        mut sink: impl FnMut(RgbaImage),
+    ) -> Result<()> {
         if s.size > self.max_texture_dim {
             return Err(Error::input(
                 "--size",
@@ -304,7 +313,6 @@ impl Gpu {
         let view_bytes = padded_row as u64 * s.size as u64;
         // Read back in batches that stay well under any device's buffer-size limit.
         let per_batch = ((256u64 << 20) / view_bytes).clamp(1, cameras.len().max(1) as u64) as usize;
-        let mut out = Vec::with_capacity(cameras.len());
         for (batch_idx, batch) in cameras.chunks(per_batch).enumerate() {
             let readback = self.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("readback"),
@@ -385,11 +393,11 @@ impl Gpu {
                         let row = base + y * padded_row as usize;
                         pixels.extend_from_slice(&mapped[row..row + row_bytes as usize]);
                     }
-                    out.push(RgbaImage::from_raw(s.size, s.size, pixels).expect("size matches"));
+                    sink(RgbaImage::from_raw(s.size, s.size, pixels).expect("size matches"));
                 }
             }
             readback.unmap();
         }
-        Ok(out)
+        Ok(())
     }
 }

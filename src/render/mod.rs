@@ -95,8 +95,9 @@ impl<'g> Prepared<'g> {
             ambient: AMBIENT,
             background: bg,
         };
-        let raw = self.gpu.draw(&self.mesh, &tex, self.base_color, &self.cameras, &settings)?;
-        Ok(raw.iter().map(|img| resolve(img, ss, &lut)).collect())
+        let mut views = Vec::with_capacity(self.cameras.len());
+        self.gpu.draw(&self.mesh, &tex, self.base_color, &self.cameras, &settings, |img| views.push(resolve(&img, ss, &lut)))?;
+        Ok(views)
     }
 }
 

@@ -223,13 +223,20 @@ pub fn load_obj(path: &Path) -> Result<Scene> {
 /// Build a scene from the shared mesh model (welded positions, per-corner UVs).
 pub fn from_mesh(mesh: &crate::mesh::Mesh) -> Scene {
     let mut scene = Scene { base_color: [1.0; 3], has_uvs: mesh.has_uvs(), ..Default::default() };
-    // One vertex per corner: simple, and UV seams need split vertices anyway.
+    // One vertex per distinct (position, uv) corner pair, as glTF would store it: shared
+    // vertices are shaded once per view (a CPU rasterizer is vertex-bound on dense meshes).
+    let mut vertex_of: HashMap<(u32, u32), u32> = HashMap::with_capacity(mesh.positions.len() * 2);
     for (f, t) in mesh.triangles.iter().enumerate() {
         for c in 0..3 {
-            let p = mesh.positions[t[c] as usize].as_vec3();
-            let uv = if scene.has_uvs { mesh.uvs[mesh.uv_triangles[f][c] as usize].as_vec2() } else { Vec2::ZERO };
-            scene.indices.push(scene.vertices.len() as u32);
-            scene.vertices.push(Vertex { position: p.to_array(), normal: [0.0; 3], uv: uv.to_array() });
+            let uv_index = if scene.has_uvs { mesh.uv_triangles[f][c] } else { 0 };
+            let next = scene.vertices.len() as u32;
+            let id = *vertex_of.entry((t[c], uv_index)).or_insert(next);
+            if id == next {
+                let p = mesh.positions[t[c] as usize].as_vec3();
+                let uv = if scene.has_uvs { mesh.uvs[uv_index as usize].as_vec2() } else { Vec2::ZERO };
+                scene.vertices.push(Vertex { position: p.to_array(), normal: [0.0; 3], uv: uv.to_array() });
+            }
+            scene.indices.push(id);
         }
     }
     fill_missing_normals(&mut scene);
