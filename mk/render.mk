@@ -3,7 +3,7 @@
 
 # Install lavapipe (Mesa's CPU Vulkan driver) when no Vulkan ICD is present.
 vulkan:
-	@if ls /usr/share/vulkan/icd.d/*.json /etc/vulkan/icd.d/*.json >/dev/null 2>&1; then \
+	@if compgen -G '/usr/share/vulkan/icd.d/*.json' >/dev/null || compgen -G '/etc/vulkan/icd.d/*.json' >/dev/null; then \
 	  echo "vulkan: ICD present"; \
 	else \
 	  echo "vulkan: no Vulkan ICD, installing mesa-vulkan-drivers (lavapipe)"; \
