@@ -67,7 +67,21 @@ fn mesh_gradient_matches_finite_differences() {
     let net = Network::new(&vgg, &LayerSet::All, "test").unwrap();
     let n = tables.levels[0].count;
     let mut engine = CpuEngine::new(&net, Domain::Surface(tables.clone())).unwrap();
-    fd_check(&mut engine, &random_image(n, 12), &random_image(n, 13));
+    let (x, t) = (random_image(n, 12), random_image(n, 13));
+    fd_check(&mut engine, &x, &t);
+
+    // Recomputing the first block in the backward pass (the high-resolution memory saver)
+    // gives the same bits.
+    let targets = engine.grams(&t).unwrap();
+    let mut g1 = vec![0.0f32; x.len()];
+    let l1 = engine.loss_grad(&x, &targets, &mut g1).unwrap();
+    let f1 = engine.features(&x).unwrap();
+    engine.set_recompute_threshold(0);
+    let mut g2 = vec![0.0f32; x.len()];
+    let l2 = engine.loss_grad(&x, &targets, &mut g2).unwrap();
+    assert_eq!(l1, l2);
+    assert_eq!(g1, g2);
+    assert_eq!(f1, engine.features(&x).unwrap());
 }
 
 #[test]

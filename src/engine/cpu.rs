@@ -25,6 +25,13 @@ fn tile_rows(k: usize) -> usize {
     ((1usize << 20) / k.max(1)).clamp(64, 1024) / 16 * 16
 }
 
+/// Largest buffer the pool keeps (64 MB).
+const POOL_MAX_FLOATS: usize = 16 << 20;
+/// Above this many level-0 activation floats (256 MB), the level-0 conv outputs are dropped
+/// after the first pooling and recomputed from the input in the backward pass: one more pass
+/// of the first block's convs (a few % of a step) for the largest activations of all.
+const RECOMPUTE_LEVEL0_FLOATS: usize = 64 << 20;
+
 /// Activation buffers kept across steps: every step needs the same sizes again, and reusing
 /// them saves the page faults and zeroing of fresh large allocations (~8% of a step).
 #[derive(Default)]
@@ -45,8 +52,13 @@ impl Buffers {
             None => vec![0.0; len],
         }
     }
+    /// Keep `v` for reuse, unless it is big: big buffers go back to the system, so that the
+    /// memory of levels already done is really freed (the peak at high resolutions matters
+    /// more than their page faults).
     fn give(&self, v: Vec<f32>) {
-        self.0.lock().unwrap_or_else(|e| e.into_inner()).push(v);
+        if v.capacity() <= POOL_MAX_FLOATS {
+            self.0.lock().unwrap_or_else(|e| e.into_inner()).push(v);
+        }
     }
 }
 
@@ -55,6 +67,7 @@ pub struct CpuEngine<'a> {
     net: &'a Network,
     domain: Domain<'a>,
     buffers: Buffers,
+    recompute_level0_floats: usize,
 }
 
 impl<'a> CpuEngine<'a> {
@@ -68,7 +81,13 @@ impl<'a> CpuEngine<'a> {
                 net.levels_needed()
             )));
         }
-        Ok(CpuEngine { net, domain, buffers: Buffers::default() })
+        Ok(CpuEngine { net, domain, buffers: Buffers::default(), recompute_level0_floats: RECOMPUTE_LEVEL0_FLOATS })
+    }
+
+    /// Level-0 activation size (floats) above which the first block is recomputed in the
+    /// backward pass instead of kept (default 64 Mi floats). Results are identical either way.
+    pub fn set_recompute_threshold(&mut self, floats: usize) {
+        self.recompute_level0_floats = floats;
     }
 
     pub fn network(&self) -> &Network {
@@ -78,7 +97,13 @@ impl<'a> CpuEngine<'a> {
     /// Every stage's output (`count × channels` of its level) up to the deepest chosen layer,
     /// in stage order: for tests and inspection.
     pub fn features(&self, rgb: &[f32]) -> Result<Vec<Vec<f32>>> {
-        Ok(self.forward(rgb, true)?.1)
+        let (_, mut acts, x) = self.forward(rgb, true)?;
+        if let (Some(x), Some(last)) = (x, acts.iter().position(|a| !a.is_empty()).filter(|&p| p > 0)) {
+            for (j, v) in self.recompute_level0(&x, last - 1).into_iter().enumerate() {
+                acts[j] = v;
+            }
+        }
+        Ok(acts)
     }
 
     fn out_level(stage: &Stage) -> usize {
@@ -90,7 +115,7 @@ impl<'a> CpuEngine<'a> {
 
     /// Run the forward pass; returns the Grams of the chosen layers and, if `keep`, every
     /// stage's output (else only what the next stage needs is kept).
-    fn forward(&self, rgb: &[f32], keep: bool) -> Result<(Vec<Gram>, Vec<Vec<f32>>)> {
+    fn forward(&self, rgb: &[f32], keep: bool) -> Result<(Vec<Gram>, Vec<Vec<f32>>, Option<Vec<f32>>)> {
         let n0 = self.domain.count(0);
         if rgb.len() != n0 * 3 {
             return Err(Error::Internal(format!("input has {} values, domain needs {}", rgb.len(), n0 * 3)));
@@ -117,12 +142,38 @@ impl<'a> CpuEngine<'a> {
             }
             if keep {
                 acts.push(out);
+                if matches!(stage, Stage::Pool { level: 0, .. }) {
+                    let level0: usize = acts[..i].iter().map(Vec::len).sum();
+                    if level0 > self.recompute_level0_floats {
+                        for a in &mut acts[..i] {
+                            self.buffers.give(std::mem::take(a));
+                        }
+                    }
+                }
             } else {
                 self.buffers.give(std::mem::replace(&mut cur, out));
             }
         }
-        self.buffers.give(cur);
-        Ok((grams, acts))
+        if keep {
+            Ok((grams, acts, Some(cur)))
+        } else {
+            self.buffers.give(cur);
+            Ok((grams, acts, None))
+        }
+    }
+
+    /// Recompute the outputs of stages `0..=last` (the first block's convs) from the network
+    /// input `x`: bit-identical to the forward's.
+    fn recompute_level0(&self, x: &[f32], last: usize) -> Vec<Vec<f32>> {
+        let mut re: Vec<Vec<f32>> = Vec::with_capacity(last + 1);
+        for j in 0..=last {
+            let Stage::Conv { level: 0, conv } = &self.net.stages[j] else {
+                unreachable!("only the first block's convs are dropped")
+            };
+            let out = self.conv_forward(0, if j == 0 { x } else { &re[j - 1] }, conv);
+            re.push(out);
+        }
+        re
     }
 
     fn conv_forward(&self, level: usize, x: &[f32], conv: &PackedConv) -> Vec<f32> {
@@ -185,7 +236,8 @@ impl Engine for CpuEngine<'_> {
         {
             return Err(Error::Internal("target Grams do not match the network's layer set".into()));
         }
-        let (grams, mut acts) = self.forward(rgb, true)?;
+        let (grams, mut acts, x) = self.forward(rgb, true)?;
+        let x = x.expect("kept input");
         let layers = net.chosen.len() as f64;
         let per_layer: Vec<f64> = grams.iter().zip(targets).map(|(g, t)| g.mse(t) / layers).collect();
         let total = per_layer.iter().sum();
@@ -195,7 +247,14 @@ impl Engine for CpuEngine<'_> {
         let mut g: Option<Vec<f32>> = None;
         let mut next = net.chosen.len();
         for i in (0..net.depth()).rev() {
-            let f = acts.pop().expect("one activation per stage");
+            let mut f = acts.pop().expect("one activation per stage");
+            if f.is_empty() {
+                let mut re = self.recompute_level0(&x, i);
+                f = re.pop().expect("recomputed stage");
+                for (j, v) in re.into_iter().enumerate() {
+                    acts[j] = v;
+                }
+            }
             let stage = &net.stages[i];
             let (n, c) = (self.domain.count(Self::out_level(stage)), net.channels(i));
             let mut gi = g.take().unwrap_or_else(|| self.buffers.take(n * c));
@@ -227,6 +286,7 @@ impl Engine for CpuEngine<'_> {
         let dx = g.expect("at least one stage");
         preprocess_backward(net.preprocessing, &dx, &mut grad[..dx.len()]);
         self.buffers.give(dx);
+        self.buffers.give(x);
         Ok(Loss { total, per_layer })
     }
 }
