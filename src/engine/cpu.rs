@@ -25,8 +25,9 @@ fn tile_rows(k: usize) -> usize {
     ((1usize << 20) / k.max(1)).clamp(64, 1024) / 16 * 16
 }
 
-/// Largest buffer the pool keeps (64 MB).
-const POOL_MAX_FLOATS: usize = 16 << 20;
+/// Largest buffer the pool keeps (16 MB: every buffer at 256², only the small deep ones at
+/// 1024², where keeping the rest would hold the freed levels through the backward pass).
+const POOL_MAX_FLOATS: usize = 4 << 20;
 /// Above this many level-0 activation floats (256 MB), the level-0 conv outputs are dropped
 /// after the first pooling and recomputed from the input in the backward pass: one more pass
 /// of the first block's convs (a few % of a step) for the largest activations of all.

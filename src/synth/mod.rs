@@ -190,6 +190,7 @@ pub fn run(opts: &Options) -> Result<Outcome> {
     let tables = pre.tables();
     let vgg = Vgg::load(&opts.weights)?;
     let net = Network::new(&vgg, &opts.layers, "--layers")?;
+    drop(vgg); // the network holds the packed copies
     if tables.levels.len() < net.levels_needed() {
         return Err(Error::input(
             &opts.precompute,
