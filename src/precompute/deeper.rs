@@ -6,8 +6,12 @@
 //! nearest texel belongs to a group adjacent to the centre group in the level's graph. When that
 //! is not the far end itself, the tap is an *overshoot correction* (the far end landed on a group
 //! that is not a neighbour: through a thin wall, across a gap between groups of very different
-//! sizes). No such sample, or a walk that leaves the surface: the tap fails and is replaced by
-//! its mirror, else by the centre group (as at level 0).
+//! sizes). When the far end is still inside the centre group (a group elongated along the tap,
+//! where a regular 2D grid would have its neighbour) and no sample found a neighbour, the walk
+//! goes on up to twice its length and takes the first adjacent group: an *extension* (the
+//! reference replaces such taps by their mirror, which reads the opposite side). No sample, or a
+//! walk that leaves the surface: the tap fails and is replaced by its mirror, else by the centre
+//! group (as at level 0).
 
 use super::graph::Graph;
 use super::taps::{mirror, tap_direction, Lookup};
@@ -25,6 +29,7 @@ pub struct GroupTaps {
     pub mirrored: u32,
     pub centred: u32,
     pub corrected: u32,
+    pub extended: u32,
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -41,6 +46,11 @@ pub fn group_taps(
 ) -> GroupTaps {
     let mut found = [None::<u32>; TAPS];
     let mut corrected = 0;
+    let mut extended = 0;
+    let adjacent = |p: &SurfacePoint| -> Option<u32> {
+        let h = texel_group[look.nearest(*p)? as usize];
+        (h != me && graph.adjacent(me, h)).then_some(h)
+    };
     for k in 0..TAPS {
         if k == CENTRE {
             continue;
@@ -50,9 +60,7 @@ pub fn group_taps(
             continue;
         }
         for (back, p) in scratch.iter().rev().enumerate() {
-            let Some(t) = look.nearest(*p) else { continue };
-            let h = texel_group[t as usize];
-            if h != me && graph.adjacent(me, h) {
+            if let Some(h) = adjacent(p) {
                 found[k] = Some(h);
                 if back > 0 {
                     corrected += 1;
@@ -60,8 +68,18 @@ pub fn group_taps(
                 break;
             }
         }
+        // Still inside the centre group at the far end (a group elongated along the tap):
+        // the neighbour in this direction lies further on; walk on, up to twice the length.
+        let far_in_centre = look.nearest(scratch[SAMPLES - 1]).is_some_and(|t| texel_group[t as usize] == me);
+        if found[k].is_none() && far_in_centre {
+            let _ = surf.walk(start, d, 2.0 * s * l, 2 * SAMPLES, scratch);
+            if let Some(h) = scratch.iter().skip(SAMPLES).find_map(adjacent) {
+                found[k] = Some(h);
+                extended += 1;
+            }
+        }
     }
-    let mut out = GroupTaps { index: [me; TAPS], failed: 0, mirrored: 0, centred: 0, corrected };
+    let mut out = GroupTaps { index: [me; TAPS], failed: 0, mirrored: 0, centred: 0, corrected, extended };
     for k in 0..TAPS {
         if k == CENTRE {
             continue;

@@ -70,6 +70,7 @@ fn summary(p: &Precompute) -> Result<serde_json::Value> {
             "mirrored": st.mirrored,
             "centred": st.centred,
             "overshoot_corrections": st.corrected,
+            "extended": st.extended,
             "graph_edges": st.graph_edges,
             "group_size_histogram": hist_json,
         }));

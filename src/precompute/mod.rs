@@ -100,15 +100,17 @@ pub struct LevelStats {
     pub corrected: u64,
     /// Undirected edges of the level's graph.
     pub graph_edges: u64,
+    /// Taps found by walking on past the nominal length (deeper levels).
+    pub extended: u64,
 }
 
 impl LevelStats {
-    pub const FIELDS: [&'static str; 7] = ["items", "taps", "failed", "mirrored", "centred", "corrected", "graph_edges"];
-    pub fn to_array(&self) -> [u64; 7] {
-        [self.items, self.taps, self.failed, self.mirrored, self.centred, self.corrected, self.graph_edges]
+    pub const FIELDS: [&'static str; 8] = ["items", "taps", "failed", "mirrored", "centred", "corrected", "graph_edges", "extended"];
+    pub fn to_array(&self) -> [u64; 8] {
+        [self.items, self.taps, self.failed, self.mirrored, self.centred, self.corrected, self.graph_edges, self.extended]
     }
     pub fn from_array(a: &[u64]) -> Self {
-        LevelStats { items: a[0], taps: a[1], failed: a[2], mirrored: a[3], centred: a[4], corrected: a[5], graph_edges: a[6] }
+        LevelStats { items: a[0], taps: a[1], failed: a[2], mirrored: a[3], centred: a[4], corrected: a[5], graph_edges: a[6], extended: a[7] }
     }
 }
 
@@ -278,6 +280,7 @@ pub fn compute(mesh: &Mesh, params: &Params) -> Result<Computed> {
             st.mirrored += gt.mirrored as u64;
             st.centred += gt.centred as u64;
             st.corrected += gt.corrected as u64;
+            st.extended += gt.extended as u64;
         }
         levels.push(LevelOwned::from_forward(m, 1, idx, None));
         poolings.push(PoolingOwned { offsets: groups.offsets, members: groups.members, group_of: groups.group_of });
