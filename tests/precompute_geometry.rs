@@ -334,3 +334,32 @@ fn level0_weights_sum_to_one_and_graph_is_symmetric() {
         }
     }
 }
+
+#[test]
+fn frames_are_orthonormal_tangent_to_the_face_and_follow_the_rule() {
+    let mesh = shapes::prism(9, 3, 0.5, 1.0);
+    for rule in [TangentRule::Paper, TangentRule::Vertex] {
+        let c = compute(&mesh, &params(64, 1, rule)).unwrap();
+        for (i, f) in c.texel_frame.iter().enumerate() {
+            let n = mesh.face_normal_raw(c.texel_point[i].face as usize).normalize();
+            assert!((f[2] - n).length() < 1e-12, "N is the face normal");
+            assert!((f[0].length() - 1.0).abs() < 1e-12 && f[0].dot(n).abs() < 1e-12);
+            assert!((f[1] - n.cross(f[0])).length() < 1e-12, "B = N x T");
+            if rule == TangentRule::Paper {
+                // Gram-Schmidt of w = +x against N: T is +x with its normal part removed.
+                let want = (DVec3::X - n * n.x).normalize();
+                assert!((f[0] - want).length() < 1e-12);
+            }
+        }
+        if rule == TangentRule::Vertex {
+            // Smoother than per-face: T varies continuously inside a face (blended), so two
+            // texels of one face can differ.
+            let by_face = |f: u32| c.texel_frame.iter().zip(&c.texel_point).filter(move |(_, p)| p.face == f).map(|(fr, _)| fr[0]);
+            let varies = (0..mesh.triangles.len() as u32).any(|f| {
+                let v: Vec<DVec3> = by_face(f).collect();
+                v.windows(2).any(|w| (w[0] - w[1]).length() > 1e-6)
+            });
+            assert!(varies);
+        }
+    }
+}
