@@ -31,24 +31,31 @@ impl Graph {
         self.neighbours.len() / 2
     }
 
-    /// The symmetric closure of directed rows given as fixed-stride slots: row i is
-    /// `slots[i*stride..][..len[i]]` (any order, duplicates and self-loops allowed).
-    pub fn symmetric(n: usize, stride: usize, mut slots: Vec<u32>, len: &[u8]) -> Graph {
-        // Forward rows: sorted, deduplicated, no self-loops (in place, row length rewritten).
-        let mut flen = vec![0u32; n];
-        slots.par_chunks_mut(stride.max(1)).zip(flen.par_iter_mut()).enumerate().for_each(|(i, (row, fl))| {
-            let r = &mut row[..len[i] as usize];
-            r.sort_unstable();
-            let mut k = 0;
-            for j in 0..r.len() {
-                if r[j] as usize != i && (k == 0 || r[k - 1] != r[j]) {
-                    r[k] = r[j];
-                    k += 1;
+    /// The symmetric closure of directed rows: `row(i, out)` appends row i's targets (any
+    /// order, duplicates and self-loops allowed). Rows are built in parallel chunks.
+    pub fn symmetric(n: usize, row: impl Fn(usize, &mut Vec<u32>) + Sync) -> Graph {
+        const CHUNK: usize = 4096;
+        // Forward rows: sorted, deduplicated, no self-loops.
+        let parts: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let mut lens = Vec::with_capacity(CHUNK);
+                let mut data = Vec::with_capacity(CHUNK * 10);
+                let mut r = Vec::new();
+                for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                    r.clear();
+                    row(i, &mut r);
+                    r.sort_unstable();
+                    r.dedup();
+                    let before = data.len();
+                    data.extend(r.iter().copied().filter(|&j| j as usize != i));
+                    lens.push((data.len() - before) as u32);
                 }
-            }
-            *fl = k as u32;
-        });
-        let fwd = |i: usize| &slots[i * stride..i * stride + flen[i] as usize];
+                (lens, data)
+            })
+            .collect();
+        let (foff, fdata) = concat(parts, n);
+        let fwd = |i: usize| &fdata[foff[i] as usize..foff[i + 1] as usize];
         // Reverse edges by counting sort (rows visited in order, so reverse rows come out sorted).
         let mut roff = vec![0u32; n + 1];
         for i in 0..n {
@@ -69,7 +76,6 @@ impl Graph {
         }
         drop(fill);
         // Merge forward and reverse rows, in parallel chunks concatenated in order.
-        const CHUNK: usize = 4096;
         let parts: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(CHUNK))
             .into_par_iter()
             .map(|c| {
@@ -96,15 +102,7 @@ impl Graph {
                 (lens, data)
             })
             .collect();
-        let mut offsets = Vec::with_capacity(n + 1);
-        offsets.push(0u32);
-        let mut neighbours = Vec::with_capacity(parts.iter().map(|p| p.1.len()).sum());
-        for (lens, data) in parts {
-            for l in lens {
-                offsets.push(offsets.last().unwrap() + l);
-            }
-            neighbours.extend_from_slice(&data);
-        }
+        let (offsets, neighbours) = concat(parts, n);
         Graph { offsets, neighbours }
     }
 
@@ -137,4 +135,18 @@ impl Graph {
             .collect();
         Graph::from_rows(&rows)
     }
+}
+
+/// Concatenate per-chunk (row lengths, data) into CSR.
+fn concat(parts: Vec<(Vec<u32>, Vec<u32>)>, n: usize) -> (Vec<u32>, Vec<u32>) {
+    let mut offsets = Vec::with_capacity(n + 1);
+    offsets.push(0u32);
+    let mut data = Vec::with_capacity(parts.iter().map(|p| p.1.len()).sum());
+    for (lens, d) in parts {
+        for l in lens {
+            offsets.push(offsets.last().unwrap() + l);
+        }
+        data.extend_from_slice(&d);
+    }
+    (offsets, data)
 }

@@ -221,25 +221,17 @@ pub fn compute(mesh: &Mesh, params: &Params) -> Result<Computed> {
         }
         let _ = t;
     }
-    // Level-0 graph from valid taps: up to 8 taps × 4 corners per texel.
-    const STRIDE: usize = (TAPS - 1) * CORNERS;
-    let mut slots = vec![0u32; n * STRIDE];
-    let mut lens = vec![0u8; n];
-    slots.par_chunks_mut(STRIDE).zip(lens.par_iter_mut()).enumerate().for_each(|(t, (row, len))| {
-        let mut k = 0;
+    // Level-0 graph from valid taps.
+    let g0 = Graph::symmetric(n, |t, row| {
         for tap in (0..TAPS).filter(|&tap| tap != CENTRE && valid0[t] & (1 << tap) != 0) {
             for c in 0..CORNERS {
                 let slot = t * per + tap * CORNERS + c;
                 if wt0[slot] > 0.0 {
-                    row[k] = idx0[slot];
-                    k += 1;
+                    row.push(idx0[slot]);
                 }
             }
         }
-        *len = k as u8;
     });
-    let g0 = Graph::symmetric(n, STRIDE, slots, &lens);
-    drop(lens);
     stats0.graph_edges = g0.edges() as u64;
     drop(valid0);
     clock.lap("level0 graph");
