@@ -69,5 +69,6 @@ print("bunny 1024² taps per level: valid share (before replacement), overshoot 
 for lv in s["levels"]:
     taps = lv["taps"]
     print(f"  level {lv['level']}: {lv['items']:7d} items, valid {100*(1-lv['invalid_taps']/taps):6.2f}%, "
-          f"overshoot corrections {lv['overshoot_corrections']:7d} ({100*lv['overshoot_corrections']/taps:5.2f}%)")
+          f"overshoot corrections {lv['overshoot_corrections']:7d} ({100*lv['overshoot_corrections']/taps:5.2f}%), "
+          f"extended {lv.get('extended', 0):6d} ({100*lv.get('extended', 0)/taps:5.2f}%)")
 PY
