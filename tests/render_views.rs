@@ -315,3 +315,40 @@ fn cli_without_any_adapter_exits_2_naming_the_package() {
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.lines().any(|l| l.starts_with("render: ") && l.contains("mesa-vulkan-drivers")), "{err}");
 }
+
+#[test]
+fn welded_cube_keeps_flat_faces_under_crease_aware_normals() {
+    // The cube welded to 8 positions (as the shared OBJ loader gives it): averaged vertex
+    // normals would shade each face as a gradient; crease-aware normals keep it flat.
+    let (p, _, _, idx) = cube();
+    let mut positions: Vec<glam::DVec3> = Vec::new();
+    let mut remap = Vec::new();
+    for q in &p {
+        let q = glam::DVec3::new(q[0] as f64, q[1] as f64, q[2] as f64);
+        let i = positions.iter().position(|&x| x == q).unwrap_or_else(|| {
+            positions.push(q);
+            positions.len() - 1
+        });
+        remap.push(i as u32);
+    }
+    let mesh = surftex::mesh::Mesh {
+        positions,
+        triangles: idx.chunks(3).map(|t| [remap[t[0] as usize], remap[t[1] as usize], remap[t[2] as usize]]).collect(),
+        uvs: vec![],
+        uv_triangles: vec![],
+    };
+    let s = scene::from_mesh(&mesh);
+    assert_eq!(s.vertices.len(), 24, "one vertex per face corner: normals split at the edges");
+    let gpu = Gpu::new().unwrap();
+    let o = opts(1, 64, Lighting::Lambert);
+    let prepared = Prepared::new(&gpu, &s, &o);
+    let views = prepared.render(None, &o).unwrap();
+    let cam = prepared.cameras()[0];
+    let shade = render::AMBIENT + (1.0 - render::AMBIENT) * Vec3::Z.dot(cam.light_dir()).max(0.0);
+    let want = mips::linear_to_srgb(shade) as i32;
+    for (x, y) in [(0.0, 0.0), (0.9, 0.9), (-0.9, 0.9), (0.9, -0.9), (-0.9, -0.9)] {
+        let (sx, sy, _) = cam.project(Vec3::new(x, y, 1.0), 64);
+        let got = px(&views[0], sx, sy);
+        assert!(got.iter().all(|&c| (c as i32 - want).abs() <= 2), "({x}, {y}): {got:?}, expected {want}");
+    }
+}

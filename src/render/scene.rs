@@ -223,53 +223,93 @@ pub fn load_obj(path: &Path) -> Result<Scene> {
 /// Build a scene from the shared mesh model (welded positions, per-corner UVs).
 pub fn from_mesh(mesh: &crate::mesh::Mesh) -> Scene {
     let mut scene = Scene { base_color: [1.0; 3], has_uvs: mesh.has_uvs(), ..Default::default() };
-    // One vertex per distinct (position, uv) corner pair, as glTF would store it: shared
-    // vertices are shaded once per view (a CPU rasterizer is vertex-bound on dense meshes).
-    let mut vertex_of: HashMap<(u32, u32), u32> = HashMap::with_capacity(mesh.positions.len() * 2);
     for (f, t) in mesh.triangles.iter().enumerate() {
         for c in 0..3 {
-            let uv_index = if scene.has_uvs { mesh.uv_triangles[f][c] } else { 0 };
-            let next = scene.vertices.len() as u32;
-            let id = *vertex_of.entry((t[c], uv_index)).or_insert(next);
-            if id == next {
-                let p = mesh.positions[t[c] as usize].as_vec3();
-                let uv = if scene.has_uvs { mesh.uvs[uv_index as usize].as_vec2() } else { Vec2::ZERO };
-                scene.vertices.push(Vertex { position: p.to_array(), normal: [0.0; 3], uv: uv.to_array() });
-            }
-            scene.indices.push(id);
+            let p = mesh.positions[t[c] as usize].as_vec3();
+            let uv = if scene.has_uvs { mesh.uvs[mesh.uv_triangles[f][c] as usize].as_vec2() } else { Vec2::ZERO };
+            scene.indices.push(scene.vertices.len() as u32);
+            scene.vertices.push(Vertex { position: p.to_array(), normal: [0.0; 3], uv: uv.to_array() });
         }
     }
     fill_missing_normals(&mut scene);
     scene
 }
 
-/// Give vertices without a normal the area-weighted normal of the faces around their position.
-/// Vertices are grouped by exact position, so a UV seam (split vertices) does not show as a
-/// shading crease.
+/// Faces meeting at a vertex at more than this angle keep a sharp edge between them.
+pub const CREASE_DEG: f64 = 60.0;
+
+/// Give vertices without a normal a crease-aware one: each corner averages (area-weighted) the
+/// faces around its position whose normal lies within [`CREASE_DEG`] of its own face's, so that
+/// smooth surfaces shade smoothly while the edges of CAD-like meshes stay sharp. Positions are
+/// grouped exactly, so a UV seam (split vertices) does not show as a crease. Vertices are then
+/// rebuilt, one per distinct (position, normal, uv) in corner order: deterministic, and shared
+/// corners are shaded once per view.
 fn fill_missing_normals(scene: &mut Scene) {
-    let mut slot: HashMap<[u32; 3], usize> = HashMap::new();
     let key = |p: [f32; 3]| [p[0].to_bits(), p[1].to_bits(), p[2].to_bits()];
-    let group: Vec<usize> = scene
+    let mut slot: HashMap<[u32; 3], u32> = HashMap::new();
+    let group: Vec<u32> = scene
         .vertices
         .iter()
         .map(|v| {
-            let n = slot.len();
+            let n = slot.len() as u32;
             *slot.entry(key(v.position)).or_insert(n)
         })
         .collect();
-    // f64 accumulation in a fixed (triangle) order: deterministic and robust for tiny faces.
-    let mut acc = vec![glam::DVec3::ZERO; slot.len()];
-    for tri in scene.indices.chunks_exact(3) {
-        let p: Vec<glam::DVec3> = tri.iter().map(|&i| Vec3::from(scene.vertices[i as usize].position).as_dvec3()).collect();
-        let n = (p[1] - p[0]).cross(p[2] - p[0]);
-        for &i in tri {
-            acc[group[i as usize]] += n;
+    let tris: Vec<[u32; 3]> = scene.indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
+    // f64 face normals (area-weighted, i.e. unnormalized) and the faces around each position.
+    let face_n: Vec<glam::DVec3> = tris
+        .iter()
+        .map(|t| {
+            let p = t.map(|i| Vec3::from(scene.vertices[i as usize].position).as_dvec3());
+            (p[1] - p[0]).cross(p[2] - p[0])
+        })
+        .collect();
+    let mut around: Vec<Vec<u32>> = vec![Vec::new(); slot.len()];
+    for (f, t) in tris.iter().enumerate() {
+        for &i in t {
+            let g = group[i as usize] as usize;
+            if around[g].last() != Some(&(f as u32)) {
+                around[g].push(f as u32);
+            }
         }
     }
-    for (v, g) in scene.vertices.iter_mut().zip(&group) {
-        if v.normal == [0.0; 3] {
-            let n = acc[*g].normalize_or_zero();
-            v.normal = if n == glam::DVec3::ZERO { [0.0, 1.0, 0.0] } else { n.as_vec3().to_array() };
+    let cos_crease = CREASE_DEG.to_radians().cos();
+    let mut vertices = Vec::with_capacity(scene.vertices.len());
+    let mut index_of: HashMap<[u32; 8], u32> = HashMap::with_capacity(scene.vertices.len());
+    let mut indices = Vec::with_capacity(scene.indices.len());
+    for (f, t) in tris.iter().enumerate() {
+        let own = face_n[f].normalize_or_zero();
+        for &i in t {
+            let mut v = scene.vertices[i as usize];
+            if v.normal == [0.0; 3] {
+                let mut acc = glam::DVec3::ZERO;
+                for &g in &around[group[i as usize] as usize] {
+                    let n = face_n[g as usize];
+                    if own == glam::DVec3::ZERO || n.normalize_or_zero().dot(own) >= cos_crease {
+                        acc += n;
+                    }
+                }
+                let n = acc.normalize_or_zero();
+                v.normal = if n == glam::DVec3::ZERO { [0.0, 1.0, 0.0] } else { n.as_vec3().to_array() };
+            }
+            let k = [
+                v.position[0].to_bits(),
+                v.position[1].to_bits(),
+                v.position[2].to_bits(),
+                v.normal[0].to_bits(),
+                v.normal[1].to_bits(),
+                v.normal[2].to_bits(),
+                v.uv[0].to_bits(),
+                v.uv[1].to_bits(),
+            ];
+            let next = vertices.len() as u32;
+            let id = *index_of.entry(k).or_insert(next);
+            if id == next {
+                vertices.push(v);
+            }
+            indices.push(id);
         }
     }
+    scene.vertices = vertices;
+    scene.indices = indices;
 }
