@@ -2,14 +2,16 @@
 //! a mesh or an input error, never a panic (a panic inside a parser is caught and reported as
 //! an input error too, so we also check no input reaches that path).
 //!
-//! Each run tries 50,000 inputs (CASES per property; the glTF one tries two per case); raise
-//! them with PROPTEST_CASES for a longer run.
+//! Each run tries 50,000 inputs (10,000 cases per property; the glTF one tries two per case);
+//! `SURFTEX_FUZZ_CASES=N` sets the cases per property for a longer run.
 
 use proptest::prelude::*;
 use std::path::Path;
 use surftex::mesh::{self, export, Format};
 
-const CASES: u32 = 10_000;
+fn cases() -> u32 {
+    std::env::var("SURFTEX_FUZZ_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(10_000)
+}
 
 fn check(bytes: &[u8], format: Format) {
     match mesh::parse_bytes(bytes, Path::new("fuzz"), format, None) {
@@ -64,7 +66,7 @@ fn mutate(seed: &[u8], edits: &[(usize, u8, u8)]) -> Vec<u8> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(CASES))]
+    #![proptest_config(ProptestConfig::with_cases(cases()))]
 
     #[test]
     fn arbitrary_bytes_as_obj(bytes in prop::collection::vec(any::<u8>(), 0..512)) {

@@ -66,6 +66,7 @@ pub fn parse(bytes: &[u8], path: &Path, base: Option<&Path>) -> Result<RawMesh> 
             if !matches!(mode, Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
                 continue;
             }
+            check_accessor_types(&prim).map_err(|m| Error::input(path, format!("mesh {mesh_index}: {m}")))?;
             let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
             let Some(pos) = reader.read_positions() else { continue };
             let local: Vec<DVec3> = pos.map(|p| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)).collect();
@@ -159,4 +160,41 @@ fn validate(root: &::gltf::json::Root) -> std::result::Result<(), String> {
         Some(first) if errors.len() == 1 => Err(format!("invalid: {first}")),
         Some(first) => Err(format!("invalid: {first} (and {} more problems)", errors.len() - 1)),
     }
+}
+
+/// The gltf crate's readers assume the component types the spec allows (and hit
+/// `unreachable!` otherwise, found by fuzzing): check them first.
+fn check_accessor_types(prim: &::gltf::Primitive) -> std::result::Result<(), String> {
+    use ::gltf::accessor::{DataType, Dimensions};
+    use ::gltf::Semantic;
+    let accessors = [prim.get(&Semantic::Positions), prim.indices(), prim.get(&Semantic::TexCoords(0))];
+    for a in accessors.iter().flatten() {
+        if a.sparse().is_some() {
+            return Err(format!("accessor {} is sparse (not supported for positions, indices or texcoords)", a.index()));
+        }
+        if a.count() == 0 {
+            return Err(format!("accessor {} is empty", a.index()));
+        }
+        if let Some(stride) = a.view().and_then(|v| v.stride()) {
+            if stride < a.size() {
+                return Err(format!("accessor {}: byteStride {stride} is below its element size {}", a.index(), a.size()));
+            }
+        }
+    }
+    if let Some(a) = prim.get(&Semantic::Positions) {
+        if a.data_type() != DataType::F32 || a.dimensions() != Dimensions::Vec3 {
+            return Err("POSITION must be a float VEC3 accessor".into());
+        }
+    }
+    if let Some(a) = prim.indices() {
+        if !matches!(a.data_type(), DataType::U8 | DataType::U16 | DataType::U32) || a.dimensions() != Dimensions::Scalar {
+            return Err("indices must be an unsigned integer SCALAR accessor".into());
+        }
+    }
+    if let Some(a) = prim.get(&Semantic::TexCoords(0)) {
+        if !matches!(a.data_type(), DataType::F32 | DataType::U8 | DataType::U16) || a.dimensions() != Dimensions::Vec2 {
+            return Err("TEXCOORD_0 must be a float, unsigned byte or unsigned short VEC2 accessor".into());
+        }
+    }
+    Ok(())
 }

@@ -53,8 +53,23 @@ pub struct XatlasCharts {
     pub unassigned_faces: usize,
 }
 
-/// Run xatlas's charting and parameterization on `mesh` (its own UVs are ignored).
+pub use super::ffi::ChartOptions;
+
+/// Run xatlas's charting and parameterization on `mesh` (its own UVs are ignored) with the
+/// chart options unwrap uses ([`chart_options`]).
 pub fn xatlas_charts(mesh: &Mesh) -> Result<XatlasCharts> {
+    xatlas_charts_with(mesh, chart_options())
+}
+
+/// The xatlas chart options of unwrap: xatlas's defaults but `maxThreshold` 1.0 (default 2.0).
+/// Charts then stop growing sooner, which on the test meshes cut the mean area distortion
+/// (rocker-arm 11.3 → 1.4, spot 6.8 → 1.6) at a similar chart count and utilisation.
+pub fn chart_options() -> ChartOptions {
+    ChartOptions { maxThreshold: 1.0, ..ChartOptions::default() }
+}
+
+/// [`xatlas_charts`] with explicit chart options.
+pub fn xatlas_charts_with(mesh: &Mesh, options: ChartOptions) -> Result<XatlasCharts> {
     let positions: Vec<[f32; 3]> =
         mesh.positions.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect();
     let indices: Vec<u32> = mesh.triangles.iter().flatten().copied().collect();
@@ -91,7 +106,7 @@ pub fn xatlas_charts(mesh: &Mesh) -> Result<XatlasCharts> {
         if err != 0 {
             return Err(Error::Internal(format!("xatlas AddMesh failed ({err})")));
         }
-        ffi::ComputeCharts(atlas.0, ffi::ChartOptions::default(), None, std::ptr::null_mut());
+        ffi::ComputeCharts(atlas.0, options, None, std::ptr::null_mut());
         ffi::ParameterizeCharts(atlas.0, None, None, std::ptr::null_mut());
         ffi::PackCharts(atlas.0, quick, None, std::ptr::null_mut());
     }
@@ -168,7 +183,14 @@ pub fn xatlas_charts(mesh: &Mesh) -> Result<XatlasCharts> {
 pub fn pack(mesh: &Mesh, params: PackParams) -> Result<Packed> {
     let t0 = Instant::now();
     let xc = xatlas_charts(mesh)?;
-    let seconds_xatlas = t0.elapsed().as_secs_f64();
+    let mut packed = pack_charts(mesh, &xc, params)?;
+    packed.seconds_xatlas = t0.elapsed().as_secs_f64() - packed.seconds_pack;
+    Ok(packed)
+}
+
+/// Pack charts that xatlas made (see [`xatlas_charts`]) for `params`.
+pub fn pack_charts(mesh: &Mesh, xc: &XatlasCharts, params: PackParams) -> Result<Packed> {
+    let seconds_xatlas = 0.0;
     let t1 = Instant::now();
     let mut faces_of: Vec<Vec<u32>> = vec![Vec::new(); xc.charts];
     for (f, &c) in xc.face_chart.iter().enumerate() {

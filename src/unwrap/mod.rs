@@ -30,7 +30,7 @@ use std::time::Instant;
 
 /// Version of the unwrap entry's content; part of every key. Bump when the output of the same
 /// input and options changes (loader rules, xatlas options, packing search, file layout).
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 /// The stage name in the cache.
 pub const STAGE: &str = "unwrap";

@@ -13,9 +13,10 @@
 //!    when taller than wide.
 //! 2. For a density `d` (texels per world unit), each chart is rasterized with the shared rule
 //!    ([`crate::mesh::raster`]) into a bitmask, which is dilated by the padding `P`.
-//! 3. Charts, tallest first, go to the first position (top to bottom, left to right) where the
-//!    dilated mask meets no texel of the charts already placed: any two charts then keep `P`
-//!    free texels between them, and never share one.
+//! 3. Charts, tallest first, go where the dilated mask meets no texel of the charts already
+//!    placed (so any two charts keep `P` free texels between them and never share one),
+//!    upright or turned a quarter, whichever keeps the chart's lower edge higher (the first
+//!    such position top to bottom, left to right).
 //! 4. `d` is bisected to the largest value at which every chart fits.
 
 use crate::error::{Error, Result};
@@ -72,6 +73,14 @@ impl Chart {
             }
         }
         Chart { faces, corners: uv, extent: (hi - lo) * scale, area }
+    }
+}
+
+impl Chart {
+    /// The chart turned a quarter (a rotation: (x, y) → (y, ext.x − x)), back at the origin.
+    pub fn rotated(&self) -> Chart {
+        let corners = self.corners.iter().map(|t| t.map(|p| DVec2::new(p.y, self.extent.x - p.x))).collect();
+        Chart { faces: self.faces.clone(), corners, extent: DVec2::new(self.extent.y, self.extent.x), area: self.area }
     }
 }
 
@@ -245,23 +254,35 @@ impl Canvas {
     }
 }
 
-/// A packing: per chart, its density-scaled origin in atlas pixels.
+/// A packing: per chart, whether it is turned and its density-scaled origin in atlas pixels.
 struct Placement {
+    turned: Vec<bool>,
     origin: Vec<DVec2>,
 }
 
-/// Try to pack every chart at density `d`; `None` if one does not fit.
-fn try_pack(charts: &[Chart], order: &[usize], n: usize, pad: usize, d: f64) -> Option<Placement> {
+/// Try to pack every chart at density `d`; `None` if one does not fit. Each chart goes where
+/// its lower edge stays highest (lowest y + height), trying it as is and turned a quarter.
+fn try_pack(charts: &[Chart], turned: &[Chart], order: &[usize], n: usize, pad: usize, d: f64) -> Option<Placement> {
     let mut canvas = Canvas::new(n + 2 * pad);
     let mut origin = vec![DVec2::ZERO; charts.len()];
+    let mut is_turned = vec![false; charts.len()];
     for &c in order {
-        let m = Mask::new(&charts[c], d, pad);
-        let (x, y) = canvas.find(&m)?;
+        let a = Mask::new(&charts[c], d, pad);
+        let b = Mask::new(&turned[c], d, pad);
+        let pa = canvas.find(&a).map(|(x, y)| (y + a.dh, x, x, y, false));
+        let pb = canvas.find(&b).map(|(x, y)| (y + b.dh, x, x, y, true));
+        let (_, _, x, y, t) = match (pa, pb) {
+            (Some(p), Some(q)) => if q < p { q } else { p },
+            (Some(p), None) | (None, Some(p)) => p,
+            (None, None) => return None,
+        };
+        let m = if t { &b } else { &a };
         // Dilated mask at canvas (x, y) ⇒ raw mask at canvas (x+P, y+P) = atlas (x, y).
-        canvas.put(&m, x + pad, y + pad);
+        canvas.put(m, x + pad, y + pad);
         origin[c] = DVec2::new(x as f64 + m.offset.x, y as f64 + m.h as f64 - m.offset.y);
+        is_turned[c] = t;
     }
-    Some(Placement { origin })
+    Some(Placement { turned: is_turned, origin })
 }
 
 /// The result of [`pack`].
@@ -290,6 +311,7 @@ pub fn pack(mesh: &Mesh, charts: &[Chart], n: u32, pad: u32) -> Result<Packing> 
     });
     // Density at which the charts' area alone would fill the atlas: an upper bound.
     let upper = n as f64 / total.sqrt();
+    let turned: Vec<Chart> = charts.iter().map(Chart::rotated).collect();
     let mut tries = 0;
     let mut hi = upper;
     let mut lo = upper * 0.7;
@@ -297,7 +319,7 @@ pub fn pack(mesh: &Mesh, charts: &[Chart], n: u32, pad: u32) -> Result<Packing> 
     // Find a density that fits.
     loop {
         tries += 1;
-        if let Some(p) = try_pack(charts, &order, n, pad, lo) {
+        if let Some(p) = try_pack(charts, &turned, &order, n, pad, lo) {
             best = Some((lo, p));
             break;
         }
@@ -310,7 +332,7 @@ pub fn pack(mesh: &Mesh, charts: &[Chart], n: u32, pad: u32) -> Result<Packing> 
     while hi / lo > 1.005 {
         let mid = (lo * hi).sqrt();
         tries += 1;
-        match try_pack(charts, &order, n, pad, mid) {
+        match try_pack(charts, &turned, &order, n, pad, mid) {
             Some(p) => {
                 lo = mid;
                 best = Some((mid, p));
@@ -321,7 +343,8 @@ pub fn pack(mesh: &Mesh, charts: &[Chart], n: u32, pad: u32) -> Result<Packing> 
     let (d, placement) = best.expect("a fitting density was found above");
     let mut face_uvs = vec![[DVec2::ZERO; 3]; mesh.triangles.len()];
     let nf = n as f64;
-    for (c, chart) in charts.iter().enumerate() {
+    for c in 0..charts.len() {
+        let chart = if placement.turned[c] { &turned[c] } else { &charts[c] };
         let o = placement.origin[c];
         for (k, &f) in chart.faces.iter().enumerate() {
             face_uvs[f as usize] = chart.corners[k].map(|p| {
