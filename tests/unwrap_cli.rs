@@ -151,6 +151,11 @@ fn bad_input_exits_2_with_one_line() {
     assert_bad(&unwrap_bin(&[&points, "--cache-dir", c]), &points, "no triangle primitives");
     let d = dir.path().to_str().unwrap();
     assert_bad(&unwrap_bin(&[d, "--cache-dir", c]), d, "not a regular file");
+    // Failed inputs leave no entry directory behind.
+    if let Ok(rd) = std::fs::read_dir(cache.join("unwrap")) {
+        let dirs: Vec<_> = rd.filter_map(|e| e.ok()).filter(|e| e.path().is_dir()).collect();
+        assert!(dirs.is_empty(), "{dirs:?}");
+    }
     // An unwritable cache: its directory would have to be created under a regular file.
     let good = write("tri.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
     let blocker = write("blocker", b"x");

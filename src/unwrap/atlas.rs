@@ -61,11 +61,11 @@ pub fn xatlas_charts(mesh: &Mesh) -> Result<XatlasCharts> {
     xatlas_charts_with(mesh, chart_options())
 }
 
-/// The xatlas chart options of unwrap: xatlas's defaults but `maxThreshold` 1.0 (default 2.0).
-/// Charts then stop growing sooner, which on the test meshes cut the mean area distortion
-/// (rocker-arm 11.3 → 1.4, spot 6.8 → 1.6) at a similar chart count and utilisation.
+/// The xatlas chart options of unwrap: xatlas's defaults, as the reference implementation.
+/// (`maxThreshold` 1.0 instead of 2.0 cut the mean area distortion of rocker-arm from 11.3 to
+/// 1.4 and of spot from 6.8 to 1.6, but made the bunny's charting 2.6× slower.)
 pub fn chart_options() -> ChartOptions {
-    ChartOptions { maxThreshold: 1.0, ..ChartOptions::default() }
+    ChartOptions::default()
 }
 
 /// [`xatlas_charts`] with explicit chart options.

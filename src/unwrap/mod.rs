@@ -137,7 +137,11 @@ pub fn cache_key(input: &Path, options: &UnwrapOptions) -> Result<String> {
 
 fn format_label(input: &Path) -> &'static str {
     // The loader picks the parser by extension: the same bytes could be read differently.
-    let head = std::fs::read(input).ok().map(|b| b.into_iter().take(64).collect::<Vec<_>>()).unwrap_or_default();
+    let mut head = Vec::with_capacity(64);
+    if let Ok(f) = std::fs::File::open(input) {
+        use std::io::Read;
+        let _ = f.take(64).read_to_end(&mut head);
+    }
     match mesh::Format::detect(input, &head) {
         mesh::Format::Obj => "obj",
         mesh::Format::Gltf => "gltf",
@@ -265,6 +269,24 @@ pub fn run(input: &Path, options: &UnwrapOptions, cache_root: &Path) -> Result<O
     let input_hash = cache::hash_file(input).map_err(|e| Error::input(input, format!("cannot read mesh: {e}")))?;
     let key = key_from_hash(&input_hash, format_label(input), options);
     let lock = cache::Entry::lock(cache_root, STAGE, &key)?;
+    let result = produce(input, options, &key, input_hash, &lock, t_start);
+    if result.is_err() {
+        // Leave no empty entry directory behind for an input that failed (remove_dir only
+        // removes an empty one).
+        let _ = std::fs::remove_dir(&lock.dir);
+    }
+    result
+}
+
+fn produce(
+    input: &Path,
+    options: &UnwrapOptions,
+    key: &str,
+    input_hash: String,
+    lock: &cache::Entry,
+    t_start: Instant,
+) -> Result<Outcome> {
+    let key = key.to_string();
     if lock.has_all(&ENTRY_FILES) {
         if let Ok(found) = entry::open_dir(&lock.dir) {
             if let Ok(report) = entry::read_report(&found) {
