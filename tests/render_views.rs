@@ -67,6 +67,21 @@ fn camera_frames_the_bounding_sphere_and_views_go_around_the_vertical_axis() {
 }
 
 #[test]
+fn cameras_straight_above_and_below_still_turn_with_the_view_index() {
+    for el in [90.0f32, -90.0] {
+        let cams = camera::orbit(Vec3::ZERO, 1.0, 4, el);
+        for c in &cams {
+            assert!(c.view_proj().to_cols_array().iter().all(|x| x.is_finite()), "elevation {el}");
+            let (x, y, _) = c.project(Vec3::ZERO, 100);
+            assert!((x - 50.0).abs() < 1e-3 && (y - 50.0).abs() < 1e-3);
+        }
+        // A point off-axis lands in a different place in each view.
+        let p: Vec<(f32, f32)> = cams.iter().map(|c| { let (x, y, _) = c.project(Vec3::new(0.5, 0.0, 0.0), 100); (x, y) }).collect();
+        assert!(p.windows(2).all(|w| (w[0].0 - w[1].0).abs() + (w[0].1 - w[1].1).abs() > 1.0), "{p:?}");
+    }
+}
+
+#[test]
 fn depth_test_keeps_the_nearer_surface_whatever_the_draw_order() {
     let gpu = Gpu::new().unwrap();
     // A small red quad in front of a large blue one, drawn first: without depth testing the
@@ -205,6 +220,11 @@ fn cli_renders_a_synth_directory_and_prints_one_json_line() {
     assert_eq!(sheet.get_pixel(0, 0).0, [0x33, 0x66, 0x99]);
     let names: Vec<String> = std::fs::read_dir(dir.path().join("views")).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
     assert!(names.iter().all(|n| !n.starts_with(".tmp")), "{names:?}");
+    // A second run (a new process, a new device) writes the same bytes.
+    let first = std::fs::read(dir.path().join("views/sheet.png")).unwrap();
+    let again = bin().arg(dir.path()).args(["--views", "3", "--size", "32", "--background", "#336699"]).output().unwrap();
+    assert!(again.status.success());
+    assert_eq!(std::fs::read(dir.path().join("views/sheet.png")).unwrap(), first);
 }
 
 #[test]
@@ -294,4 +314,41 @@ fn cli_without_any_adapter_exits_2_naming_the_package() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.lines().any(|l| l.starts_with("render: ") && l.contains("mesa-vulkan-drivers")), "{err}");
+}
+
+#[test]
+fn welded_cube_keeps_flat_faces_under_crease_aware_normals() {
+    // The cube welded to 8 positions (as the shared OBJ loader gives it): averaged vertex
+    // normals would shade each face as a gradient; crease-aware normals keep it flat.
+    let (p, _, _, idx) = cube();
+    let mut positions: Vec<glam::DVec3> = Vec::new();
+    let mut remap = Vec::new();
+    for q in &p {
+        let q = glam::DVec3::new(q[0] as f64, q[1] as f64, q[2] as f64);
+        let i = positions.iter().position(|&x| x == q).unwrap_or_else(|| {
+            positions.push(q);
+            positions.len() - 1
+        });
+        remap.push(i as u32);
+    }
+    let mesh = surftex::mesh::Mesh {
+        positions,
+        triangles: idx.chunks(3).map(|t| [remap[t[0] as usize], remap[t[1] as usize], remap[t[2] as usize]]).collect(),
+        uvs: vec![],
+        uv_triangles: vec![],
+    };
+    let s = scene::from_mesh(&mesh);
+    assert_eq!(s.vertices.len(), 24, "one vertex per face corner: normals split at the edges");
+    let gpu = Gpu::new().unwrap();
+    let o = opts(1, 64, Lighting::Lambert);
+    let prepared = Prepared::new(&gpu, &s, &o);
+    let views = prepared.render(None, &o).unwrap();
+    let cam = prepared.cameras()[0];
+    let shade = render::AMBIENT + (1.0 - render::AMBIENT) * Vec3::Z.dot(cam.light_dir()).max(0.0);
+    let want = mips::linear_to_srgb(shade) as i32;
+    for (x, y) in [(0.0, 0.0), (0.9, 0.9), (-0.9, 0.9), (0.9, -0.9), (-0.9, -0.9)] {
+        let (sx, sy, _) = cam.project(Vec3::new(x, y, 1.0), 64);
+        let got = px(&views[0], sx, sy);
+        assert!(got.iter().all(|&c| (c as i32 - want).abs() <= 2), "({x}, {y}): {got:?}, expected {want}");
+    }
 }
