@@ -4,7 +4,8 @@
 # valid level-0 tap share and overshoot corrections per level. Each figure is printed next to
 # its goal and the authors' figure as ratios. The meshes are unwrapped once through `unwrap`
 # (its cache entry is reused across runs); precompute itself always runs in a fresh cache.
-# Load on a shared machine inflates wall time: compare the CPU seconds too.
+# Load on a shared machine inflates wall time: compare the CPU seconds too. The first run
+# unwraps the bunny through xatlas (about 2 minutes here); later runs reuse that entry.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BIN=${CARGO_TARGET_DIR:-target}/release
