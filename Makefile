@@ -96,6 +96,18 @@ $(OUT)/%/synth.json: $$(call parent_of_dir,$$@)precompute.json $$(style_path.$$(
 $(OUT)/%/render/sheet.png: $(OUT)/%/synth.json | vulkan
 	$(BIN)/render $(OUT)/$* --out $(@D) $(RENDER_FLAGS) > $(OUT)/$*/render.json
 
+# ---- benchmarks --------------------------------------------------------------------------
+# Every stage's benchmark (mk/<stage>.mk), then all their figures in one report.
+BENCHES ?= unwrap precompute weights synth render
+.PHONY: bench
+bench: build
+	@mkdir -p $(OUT)/bench
+	@for b in $(BENCHES); do \
+	  echo "== bench-$$b" >&2; \
+	  $(MAKE) --no-print-directory bench-$$b 2>&1 | tee $(OUT)/bench/$$b.txt || exit 1; \
+	done
+	@python3 benches/summary.py $(OUT)/bench $(BENCHES)
+
 clean-out:
 	rm -rf $(OUT)
 
