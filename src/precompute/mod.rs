@@ -100,15 +100,17 @@ pub struct LevelStats {
     pub corrected: u64,
     /// Undirected edges of the level's graph.
     pub graph_edges: u64,
+    /// Taps found by walking on past the nominal length (deeper levels).
+    pub extended: u64,
 }
 
 impl LevelStats {
-    pub const FIELDS: [&'static str; 7] = ["items", "taps", "failed", "mirrored", "centred", "corrected", "graph_edges"];
-    pub fn to_array(&self) -> [u64; 7] {
-        [self.items, self.taps, self.failed, self.mirrored, self.centred, self.corrected, self.graph_edges]
+    pub const FIELDS: [&'static str; 8] = ["items", "taps", "failed", "mirrored", "centred", "corrected", "graph_edges", "extended"];
+    pub fn to_array(&self) -> [u64; 8] {
+        [self.items, self.taps, self.failed, self.mirrored, self.centred, self.corrected, self.graph_edges, self.extended]
     }
     pub fn from_array(a: &[u64]) -> Self {
-        LevelStats { items: a[0], taps: a[1], failed: a[2], mirrored: a[3], centred: a[4], corrected: a[5], graph_edges: a[6] }
+        LevelStats { items: a[0], taps: a[1], failed: a[2], mirrored: a[3], centred: a[4], corrected: a[5], graph_edges: a[6], extended: a[7] }
     }
 }
 
@@ -219,25 +221,17 @@ pub fn compute(mesh: &Mesh, params: &Params) -> Result<Computed> {
         }
         let _ = t;
     }
-    // Level-0 graph from valid taps: up to 8 taps × 4 corners per texel.
-    const STRIDE: usize = (TAPS - 1) * CORNERS;
-    let mut slots = vec![0u32; n * STRIDE];
-    let mut lens = vec![0u8; n];
-    slots.par_chunks_mut(STRIDE).zip(lens.par_iter_mut()).enumerate().for_each(|(t, (row, len))| {
-        let mut k = 0;
+    // Level-0 graph from valid taps.
+    let g0 = Graph::symmetric(n, |t, row| {
         for tap in (0..TAPS).filter(|&tap| tap != CENTRE && valid0[t] & (1 << tap) != 0) {
             for c in 0..CORNERS {
                 let slot = t * per + tap * CORNERS + c;
                 if wt0[slot] > 0.0 {
-                    row[k] = idx0[slot];
-                    k += 1;
+                    row.push(idx0[slot]);
                 }
             }
         }
-        *len = k as u8;
     });
-    let g0 = Graph::symmetric(n, STRIDE, slots, &lens);
-    drop(lens);
     stats0.graph_edges = g0.edges() as u64;
     drop(valid0);
     clock.lap("level0 graph");
@@ -278,6 +272,7 @@ pub fn compute(mesh: &Mesh, params: &Params) -> Result<Computed> {
             st.mirrored += gt.mirrored as u64;
             st.centred += gt.centred as u64;
             st.corrected += gt.corrected as u64;
+            st.extended += gt.extended as u64;
         }
         levels.push(LevelOwned::from_forward(m, 1, idx, None));
         poolings.push(PoolingOwned { offsets: groups.offsets, members: groups.members, group_of: groups.group_of });
