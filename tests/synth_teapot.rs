@@ -1,11 +1,5 @@
-//! With the default weights, on the teapot at 128² with the pebbles exemplar, 200 steps of the
-//! default optimization bring the loss far down. (The suite's biggest test.)
-//!
-//! The issue asks for 1/50 of the initial loss. Measured with the precompute of this revision:
-//! 1/42 (lr 0.05: 1/38, lr 0.2: 1/34), while the same engine reaches 1/108 in 2D and on a flat
-//! single-chart square at the same texel count (engine_flat_grid shows the two networks agree
-//! there). The gap is the teapot's tables (53 charts on 5,435 texels, 4.5× group ratio at level
-//! 1), so the assertion is 1/40 until the tables improve; the figure is printed.
+//! With the default weights, on the teapot at 128² with the pebbles exemplar, 200 steps bring
+//! the loss to at most 1/50 of the initial loss. (The suite's biggest test; measured: 1/93.)
 
 mod synth_util;
 
@@ -13,7 +7,7 @@ use surftex::synth::{run, Options};
 use synth_util::*;
 
 #[test]
-fn teapot_128_pebbles_loss_drops_forty_fold_in_200_steps() {
+fn teapot_128_pebbles_loss_drops_fifty_fold_in_200_steps() {
     let Some(w) = default_weights() else { return };
     let tmp = tempfile::tempdir().unwrap();
     let tables = precompute_file(&teapot(), 128, tmp.path());
@@ -30,5 +24,5 @@ fn teapot_128_pebbles_loss_drops_forty_fold_in_200_steps() {
         r.initial_loss / r.final_loss,
         r.seconds_per_step
     );
-    assert!(r.final_loss * 40.0 <= r.initial_loss, "loss went from {:e} to {:e} only", r.initial_loss, r.final_loss);
+    assert!(r.final_loss * 50.0 <= r.initial_loss, "loss went from {:e} to {:e} only", r.initial_loss, r.final_loss);
 }
