@@ -8,6 +8,7 @@ pub mod export;
 pub mod gltf;
 pub mod obj;
 pub mod raster;
+pub mod disjoint;
 pub mod topology;
 pub mod weld;
 

@@ -156,37 +156,15 @@ fn boundary_loops(vertex_count: usize, triangles: &[[u32; 3]], boundary_half: &[
     loops
 }
 
-/// Connected components of faces through manifold edges (union-find).
+/// Connected components of faces through manifold edges.
 fn components(links: &[[EdgeLink; 3]]) -> (Vec<u32>, usize) {
-    let n = links.len();
-    let mut parent: Vec<u32> = (0..n as u32).collect();
-    fn find(p: &mut [u32], mut x: u32) -> u32 {
-        while p[x as usize] != x {
-            p[x as usize] = p[p[x as usize] as usize];
-            x = p[x as usize];
-        }
-        x
-    }
+    let mut sets = super::disjoint::DisjointSets::new(links.len());
     for (f, l) in links.iter().enumerate() {
         for link in l {
             if let Some((g, _)) = link.across() {
-                let (a, b) = (find(&mut parent, f as u32), find(&mut parent, g));
-                if a != b {
-                    parent[a.max(b) as usize] = a.min(b);
-                }
+                sets.union(f as u32, g);
             }
         }
     }
-    let mut label = vec![u32::MAX; n];
-    let mut comp = vec![0u32; n];
-    let mut count = 0u32;
-    for f in 0..n {
-        let r = find(&mut parent, f as u32) as usize;
-        if label[r] == u32::MAX {
-            label[r] = count;
-            count += 1;
-        }
-        comp[f] = label[r];
-    }
-    (comp, count as usize)
+    sets.labels()
 }

@@ -14,6 +14,7 @@
 //! nudged inside (barycentrics clamped to ≥ 1e-6 and renormalized) so that walks start strictly
 //! inside a face.
 
+use crate::mesh::disjoint::DisjointSets;
 use super::trace::{clamp_bary, SurfacePoint};
 use crate::error::{Error, Result};
 use crate::mesh::{EdgeLink, Mesh};
@@ -64,14 +65,7 @@ pub fn texel_size(mesh: &Mesh, w: u32, h: u32) -> Option<f64> {
 /// index, or the same UV value). Numbered by lowest face.
 pub fn charts(mesh: &Mesh, links: &[[EdgeLink; 3]]) -> Vec<u32> {
     let n = mesh.triangles.len();
-    let mut parent: Vec<u32> = (0..n as u32).collect();
-    fn find(p: &mut [u32], mut x: u32) -> u32 {
-        while p[x as usize] != x {
-            p[x as usize] = p[p[x as usize] as usize];
-            x = p[x as usize];
-        }
-        x
-    }
+    let mut sets = DisjointSets::new(n);
     let same_uv = |f: usize, cf: usize, g: usize, cg: usize| {
         let (a, b) = (mesh.uv_triangles[f][cf], mesh.uv_triangles[g][cg]);
         a == b || mesh.uvs[a as usize] == mesh.uvs[b as usize]
@@ -88,25 +82,11 @@ pub fn charts(mesh: &Mesh, links: &[[EdgeLink; 3]]) -> Vec<u32> {
             // Corner of g holding the vertex of f's corner fi (and fj).
             let (gi, gj) = if tg[ge] == tf[fi] { (ge, (ge + 1) % 3) } else { ((ge + 1) % 3, ge) };
             if same_uv(f, fi, g, gi) && same_uv(f, fj, g, gj) {
-                let (a, b) = (find(&mut parent, f as u32), find(&mut parent, g as u32));
-                if a != b {
-                    parent[a.max(b) as usize] = a.min(b);
-                }
+                sets.union(f as u32, g as u32);
             }
         }
     }
-    let mut label = vec![u32::MAX; n];
-    let mut out = vec![0u32; n];
-    let mut count = 0;
-    for f in 0..n {
-        let r = find(&mut parent, f as u32) as usize;
-        if label[r] == u32::MAX {
-            label[r] = count;
-            count += 1;
-        }
-        out[f] = label[r];
-    }
-    out
+    sets.labels().0
 }
 
 /// Strict separating-axis overlap of a triangle with the square [x, x+1] × [y, y+1].

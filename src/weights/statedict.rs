@@ -92,3 +92,21 @@ pub(crate) fn conv_blocks(path: &Path, keys: &[(String, usize)]) -> Result<Vec<V
     }
     Ok(blocks)
 }
+
+/// Read every conv of `layout` through `values` (name → (dims, f32 data)), in network order.
+pub(crate) fn read_blocks(
+    layout: &[Vec<ConvKeys>],
+    mut values: impl FnMut(&str) -> Result<(Vec<usize>, Vec<f32>)>,
+) -> Result<Vec<Vec<super::stack::RawConv>>> {
+    let mut blocks = Vec::with_capacity(layout.len());
+    for block in layout {
+        let mut convs = Vec::with_capacity(block.len());
+        for keys in block {
+            let (dims, weight) = values(&keys.weight)?;
+            let (_, bias) = values(&keys.bias)?;
+            convs.push(super::stack::RawConv { source_name: keys.weight.clone(), dims, weight, bias });
+        }
+        blocks.push(convs);
+    }
+    Ok(blocks)
+}

@@ -2,7 +2,6 @@
 //! torchvision's `features.N.weight` / `.bias` conv names and timm's `pre_logits.*` / `head.*`
 //! classifier, which is ignored. Weights are OIHW cross-correlation, as in the native file.
 
-use super::stack::RawConv;
 use super::{statedict, Imported, Preprocessing};
 use crate::error::{Error, Result};
 use safetensors::Dtype;
@@ -29,16 +28,7 @@ pub(crate) fn read(path: &Path) -> Result<Imported> {
         };
         Ok((t.shape().to_vec(), v))
     };
-    let mut blocks = Vec::new();
-    for block in &layout {
-        let mut convs = Vec::new();
-        for keys in block {
-            let (dims, weight) = values(&keys.weight)?;
-            let (_, bias) = values(&keys.bias)?;
-            convs.push(RawConv { source_name: keys.weight.clone(), dims, weight, bias });
-        }
-        blocks.push(convs);
-    }
+    let blocks = statedict::read_blocks(&layout, values)?;
     Ok(Imported {
         blocks,
         format: "timm-safetensors",

@@ -8,7 +8,6 @@
 //! executed. Weights are OIHW cross-correlation, exactly the native layout.
 
 use super::pickle::{self, StorageDtype, TensorRef, Value};
-use super::stack::RawConv;
 use super::statedict;
 use super::{Imported, Preprocessing};
 use crate::error::{Error, Result};
@@ -57,16 +56,7 @@ pub(crate) fn read(path: &Path) -> Result<Imported> {
         let data = storages.get(&t.key).ok_or_else(|| bad(format!("tensor {name}: storage {:?} is missing from the file", t.key)))?;
         Ok((t.size.clone(), gather(t, data).map_err(|m| bad(format!("tensor {name}: {m}")))?))
     };
-    let mut blocks = Vec::new();
-    for block in &layout {
-        let mut convs = Vec::new();
-        for keys in block {
-            let (dims, weight) = values(&keys.weight)?;
-            let (_, bias) = values(&keys.bias)?;
-            convs.push(RawConv { source_name: keys.weight.clone(), dims, weight, bias });
-        }
-        blocks.push(convs);
-    }
+    let blocks = statedict::read_blocks(&layout, values)?;
     Ok(Imported {
         blocks,
         format: "pytorch",
