@@ -107,22 +107,7 @@ impl Domain<'_> {
             }
             Domain::Grid { .. } => {
                 let (w, h) = self.grid_size(level);
-                for r in 0..rows {
-                    let i = r0 + r;
-                    let (px, py) = ((i % w) as isize, (i / w) as isize);
-                    let orow = &mut out[r * TAPS * c..(r + 1) * TAPS * c];
-                    for tap in 0..TAPS {
-                        let (dy, dx) = (tap as isize / 3 - 1, tap as isize % 3 - 1);
-                        let (nx, ny) = (px + dx, py + dy);
-                        let dst = &mut orow[tap * c..(tap + 1) * c];
-                        if nx >= 0 && ny >= 0 && (nx as usize) < w && (ny as usize) < h {
-                            let s = (ny as usize * w + nx as usize) * c;
-                            dst.copy_from_slice(&x[s..s + c]);
-                        } else {
-                            dst.fill(0.0);
-                        }
-                    }
-                }
+                grid_gather(x, (w, h), c, r0, 1, out);
             }
         }
     }
@@ -164,24 +149,9 @@ impl Domain<'_> {
                 }
             }
             Domain::Grid { .. } => {
+                // Target p reads source p + (dx, dy) at a tap, so the transpose reads p − (dx, dy).
                 let (w, h) = self.grid_size(level);
-                for r in 0..rows {
-                    let i = r0 + r;
-                    let (px, py) = ((i % w) as isize, (i / w) as isize);
-                    let orow = &mut out[r * TAPS * c..(r + 1) * TAPS * c];
-                    for tap in 0..TAPS {
-                        let (dy, dx) = (tap as isize / 3 - 1, tap as isize % 3 - 1);
-                        // Target p reads source p + (dx, dy) at this tap.
-                        let (tx, ty) = (px - dx, py - dy);
-                        let dst = &mut orow[tap * c..(tap + 1) * c];
-                        if tx >= 0 && ty >= 0 && (tx as usize) < w && (ty as usize) < h {
-                            let s = (ty as usize * w + tx as usize) * c;
-                            dst.copy_from_slice(&dz[s..s + c]);
-                        } else {
-                            dst.fill(0.0);
-                        }
-                    }
-                }
+                grid_gather(dz, (w, h), c, r0, -1, out);
             }
         }
     }
@@ -249,6 +219,29 @@ impl Domain<'_> {
                         dr.fill(0.0);
                     }
                 });
+            }
+        }
+    }
+}
+
+/// The 2D 3×3 gather with zero padding on a `w × h` row-major grid: for rows `r0..`, tap
+/// (dy, dx) of row p copies `x` at p + sign·(dx, dy) (sign 1: the forward neighbourhood;
+/// −1: its transpose, for the backward pass).
+fn grid_gather(x: &[f32], (w, h): (usize, usize), c: usize, r0: usize, sign: isize, out: &mut [f32]) {
+    let rows = out.len() / (TAPS * c);
+    for r in 0..rows {
+        let i = r0 + r;
+        let (px, py) = ((i % w) as isize, (i / w) as isize);
+        let orow = &mut out[r * TAPS * c..(r + 1) * TAPS * c];
+        for tap in 0..TAPS {
+            let (dy, dx) = (tap as isize / 3 - 1, tap as isize % 3 - 1);
+            let (nx, ny) = (px + sign * dx, py + sign * dy);
+            let dst = &mut orow[tap * c..(tap + 1) * c];
+            if nx >= 0 && ny >= 0 && (nx as usize) < w && (ny as usize) < h {
+                let s = (ny as usize * w + nx as usize) * c;
+                dst.copy_from_slice(&x[s..s + c]);
+            } else {
+                dst.fill(0.0);
             }
         }
     }
