@@ -11,25 +11,6 @@ const RIGHT: usize = 16;
 const TOP: usize = 16;
 const BOTTOM: usize = 32;
 
-/// 3×5 glyphs for the characters the labels use.
-fn glyph(c: char) -> [u8; 5] {
-    match c {
-        '0' => [7, 5, 5, 5, 7],
-        '1' => [2, 6, 2, 2, 7],
-        '2' => [7, 1, 7, 4, 7],
-        '3' => [7, 1, 7, 1, 7],
-        '4' => [5, 5, 7, 1, 1],
-        '5' => [7, 4, 7, 1, 7],
-        '6' => [7, 4, 7, 5, 7],
-        '7' => [7, 1, 1, 1, 1],
-        '8' => [7, 5, 7, 5, 7],
-        '9' => [7, 5, 7, 1, 7],
-        'e' => [0, 7, 7, 4, 7],
-        '-' => [0, 0, 7, 0, 0],
-        _ => [0; 5],
-    }
-}
-
 struct Canvas {
     px: Vec<f32>,
 }
@@ -50,15 +31,19 @@ impl Canvas {
             self.set(x.round() as i64, y.round() as i64 + 1, c);
         }
     }
+    /// Draw `s` with the 8×8 bitmap font the render sheets use (`font8x8`), each font pixel
+    /// `scale / 2` image pixels (so `scale` 2 keeps the 8-pixel advance of the layout).
     fn text(&mut self, x: usize, y: usize, s: &str, scale: usize) {
+        let scale = (scale / 2).max(1);
         for (k, ch) in s.chars().enumerate() {
-            let g = glyph(ch);
-            for (row, bits) in g.iter().enumerate() {
-                for col in 0..3 {
-                    if bits >> (2 - col) & 1 == 1 {
+            let code = if ch.is_ascii() { ch as usize } else { b'?' as usize };
+            for (row, bits) in font8x8::legacy::BASIC_LEGACY[code].iter().enumerate() {
+                for col in 0..8 {
+                    // font8x8 stores the leftmost pixel in bit 0.
+                    if bits >> col & 1 == 1 {
                         for sy in 0..scale {
                             for sx in 0..scale {
-                                let px = x + (k * 4 + col) * scale + sx;
+                                let px = x + (k * 8 + col) * scale + sx;
                                 self.set(px as i64, (y + row * scale + sy) as i64, [0.0; 3]);
                             }
                         }
