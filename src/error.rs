@@ -1,16 +1,19 @@
-//! Error types. Every user-facing failure names the file it concerns, so that the binaries can
-//! print one clear line and exit with status 2 (see `cli::exit_on_error`).
+//! Error types. Every user-facing failure names what it concerns (a file, or the option it is
+//! about, such as `--resolution`), so that a binary can print one line `<binary>: <what>:
+//! <problem>` and exit with status 2; internal failures exit with status 1 (see
+//! [`crate::cli::run`], which also turns panics into internal errors).
 
 use std::path::{Path, PathBuf};
 
-/// A failure of any stage. `Input` errors are the user's (bad file, bad option): exit status 2.
-/// `Internal` errors are ours: exit status 1.
+/// A failure of any stage. `Input` errors are the user's (bad file, bad option) and `Io` errors
+/// the user's environment (missing, unreadable or unwritable files): exit status 2. `Internal`
+/// errors are ours: exit status 1.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// A bad input: the file (or option) and what is wrong with it.
     #[error("{}: {message}", path.display())]
     Input { path: PathBuf, message: String },
-    /// An I/O failure on a file we read or write.
+    /// An I/O failure on a file we read or write (exit status 2, as for `Input`).
     #[error("{}: {source}", path.display())]
     Io {
         path: PathBuf,

@@ -73,7 +73,7 @@ pub fn xatlas_charts_with(mesh: &Mesh, options: ChartOptions) -> Result<XatlasCh
     let positions: Vec<[f32; 3]> =
         mesh.positions.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect();
     let indices: Vec<u32> = mesh.triangles.iter().flatten().copied().collect();
-    let atlas = ffi::AtlasHandle::new();
+    let atlas = ffi::AtlasHandle::new().ok_or_else(|| Error::Internal("xatlas could not create an atlas".into()))?;
     let decl = ffi::MeshDecl {
         vertexCount: positions.len() as u32,
         vertexPositionData: positions.as_ptr() as *const _,
@@ -110,22 +110,7 @@ pub fn xatlas_charts_with(mesh: &Mesh, options: ChartOptions) -> Result<XatlasCh
         ffi::ParameterizeCharts(atlas.0, None, None, std::ptr::null_mut());
         ffi::PackCharts(atlas.0, quick, None, std::ptr::null_mut());
     }
-    // SAFETY: after PackCharts the atlas holds `meshCount` (= 1) output meshes whose arrays
-    // have the stated lengths; everything is copied out before the atlas is destroyed.
-    let (out_vertices, out_indices, chart_indices) = unsafe {
-        let a = &*atlas.0;
-        if a.meshCount != 1 || a.meshes.is_null() {
-            return Err(Error::Internal("xatlas produced no output mesh".into()));
-        }
-        let m = &*a.meshes;
-        let verts = std::slice::from_raw_parts(m.vertexArray, m.vertexCount as usize).to_vec();
-        let idx = std::slice::from_raw_parts(m.indexArray, m.indexCount as usize).to_vec();
-        let charts: Vec<Vec<u32>> = std::slice::from_raw_parts(m.chartArray, m.chartCount as usize)
-            .iter()
-            .map(|c| std::slice::from_raw_parts(c.indexArray, c.indexCount as usize).to_vec())
-            .collect();
-        (verts, idx, charts)
-    };
+    let (out_vertices, out_indices, chart_indices) = copy_output(&atlas).map_err(Error::Internal)?;
     drop(atlas);
     let nf = mesh.triangles.len();
     if out_indices.len() != nf * 3 {
@@ -177,6 +162,28 @@ pub fn xatlas_charts_with(mesh: &Mesh, options: ChartOptions) -> Result<XatlasCh
         }
     }
     Ok(XatlasCharts { face_chart, face_uv, charts: chart_indices.len(), unassigned_faces: unassigned.len() })
+}
+
+/// Copy the one output mesh of a packed atlas: its vertices, its indices and each chart's
+/// vertex indices.
+fn copy_output(atlas: &ffi::AtlasHandle) -> std::result::Result<(Vec<ffi::Vertex>, Vec<u32>, Vec<Vec<u32>>), String> {
+    // SAFETY: after PackCharts the atlas holds `meshCount` (= 1) output meshes whose arrays
+    // have the stated lengths (null when empty, which `ffi::array` turns into empty slices);
+    // everything is copied out while the atlas is alive and not modified.
+    unsafe {
+        let a = &*atlas.0;
+        let meshes = ffi::array(a.meshes, a.meshCount)?;
+        let [m] = meshes else {
+            return Err(format!("xatlas produced {} output meshes for one input", meshes.len()));
+        };
+        let vertices = ffi::array(m.vertexArray, m.vertexCount)?.to_vec();
+        let indices = ffi::array(m.indexArray, m.indexCount)?.to_vec();
+        let charts = ffi::array(m.chartArray, m.chartCount)?
+            .iter()
+            .map(|c| ffi::array(c.indexArray, c.indexCount).map(<[u32]>::to_vec))
+            .collect::<std::result::Result<Vec<_>, String>>()?;
+        Ok((vertices, indices, charts))
+    }
 }
 
 /// Chart, parameterize and pack `mesh` for `params`.

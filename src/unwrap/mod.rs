@@ -25,7 +25,7 @@ pub use entry::{resolve, EntryInfo, UnwrapEntry};
 use crate::cache::{self, KeyBuilder};
 use crate::error::{Error, Result};
 use crate::mesh::{self, LoadReport, Mesh};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 /// Version of the unwrap entry's content; part of every key. Bump when the output of the same
@@ -158,8 +158,9 @@ fn key_from_hash(input_hash: &str, format: &str, o: &UnwrapOptions) -> String {
         .finish()
 }
 
-/// Unwrap a loaded mesh in memory (no cache): the mesh with its new UVs, the face charts, and
-/// the report figures. `input_uvs_note` says why input UVs were not kept, if asked to keep them.
+/// Unwrap a loaded mesh in memory (no cache): the mesh with its new UVs (or its own, kept with
+/// `keep_uvs`), the chart of each face, and xatlas's packing figures when xatlas made the UVs.
+/// With `keep_uvs`, [`Unwrapped::keep_uvs_rejected`] says why the input's UVs were not kept.
 pub fn unwrap_mesh(mesh: &Mesh, options: &UnwrapOptions) -> Result<Unwrapped> {
     options.validate()?;
     let mut rejected = None;
@@ -193,6 +194,7 @@ pub struct Unwrapped {
     pub charts: usize,
     pub source: UvSource,
     pub packed: Option<atlas::Packed>,
+    /// Why the input's UVs were not kept (only when `keep_uvs` was asked and they failed).
     pub keep_uvs_rejected: Option<String>,
 }
 
@@ -310,10 +312,10 @@ fn produce(
     let t = Instant::now();
     let obj = lock.path("mesh.obj");
     let glb = lock.path("mesh.glb");
-    mesh::export::write_obj(&obj, &u.mesh).map_err(|e| writable(e, &lock.dir))?;
-    mesh::export::write_glb(&glb, &u.mesh, None).map_err(|e| writable(e, &lock.dir))?;
+    mesh::export::write_obj(&obj, &u.mesh).map_err(writable)?;
+    mesh::export::write_glb(&glb, &u.mesh, None).map_err(writable)?;
     let report_json = serde_json::to_vec_pretty(&report).map_err(|e| Error::Internal(e.to_string()))?;
-    crate::atomic::write_bytes(lock.path("report.json"), &report_json).map_err(|e| writable(e, &lock.dir))?;
+    crate::atomic::write_bytes(lock.path("report.json"), &report_json).map_err(writable)?;
     let info = EntryInfo {
         key: key.clone(),
         format_version: FORMAT_VERSION,
@@ -327,7 +329,7 @@ fn produce(
         uv_source: u.source,
     };
     let info_json = serde_json::to_vec_pretty(&info).map_err(|e| Error::Internal(e.to_string()))?;
-    crate::atomic::write_bytes(lock.path("entry.json"), &info_json).map_err(|e| writable(e, &lock.dir))?;
+    crate::atomic::write_bytes(lock.path("entry.json"), &info_json).map_err(writable)?;
     let t_write = t.elapsed().as_secs_f64();
     let entry = UnwrapEntry { key, dir: lock.dir.clone(), obj, glb, report: lock.path("report.json"), info };
     let p = u.packed.as_ref();
@@ -343,14 +345,10 @@ fn produce(
 }
 
 /// A failed write inside the cache is the user's environment (read-only or full disk).
-fn writable(e: Error, dir: &Path) -> Error {
+fn writable(e: Error) -> Error {
     match e {
         Error::Io { path, source } => Error::input(path, format!("cannot write the cache entry: {source}")),
-        Error::Internal(m) => Error::Internal(m),
-        other => {
-            let _ = dir;
-            other
-        }
+        other => other,
     }
 }
 
@@ -370,9 +368,4 @@ pub fn stdout_json(o: &Outcome) -> serde_json::Value {
         "faces": o.entry.info.faces,
         "seconds": o.timings,
     })
-}
-
-/// Paths of the entry for a key under a cache root.
-pub fn entry_dir(cache_root: &Path, key: &str) -> PathBuf {
-    cache_root.join(STAGE).join(key)
 }
