@@ -7,6 +7,7 @@
 
 pub mod native;
 pub mod onnx;
+pub(crate) mod floats;
 pub(crate) mod keras;
 pub(crate) mod pickle;
 pub(crate) mod stack;

@@ -280,11 +280,8 @@ fn values(path: &Path, dir: &Path, t: &TensorProto) -> Result<Vec<f32>> {
             } else {
                 t.int32_data.iter().map(|&x| x as u16).collect()
             };
-            if t.data_type == FLOAT16 {
-                bits.into_iter().map(f16_to_f32).collect()
-            } else {
-                bits.into_iter().map(|b| f32::from_bits((b as u32) << 16)).collect()
-            }
+            let widen = if t.data_type == FLOAT16 { super::floats::f16_bits } else { super::floats::bf16_bits };
+            bits.into_iter().map(widen).collect()
         }
         other => return Err(bad(format!("data type {other} is not a floating-point type"))),
     };
@@ -292,22 +289,4 @@ fn values(path: &Path, dir: &Path, t: &TensorProto) -> Result<Vec<f32>> {
         return Err(bad(format!("holds {} values for dims {:?}", v.len(), t.dims)));
     }
     Ok(v)
-}
-
-/// IEEE binary16 → f32 (exact).
-pub(crate) fn f16_to_f32(h: u16) -> f32 {
-    let sign = ((h >> 15) as u32) << 31;
-    let exp = ((h >> 10) & 0x1f) as u32;
-    let frac = (h & 0x3ff) as u32;
-    let bits = match (exp, frac) {
-        (0, 0) => sign,
-        (0, f) => {
-            // subnormal: value = f · 2^-24
-            return if sign != 0 { -(f as f32) * 2f32.powi(-24) } else { f as f32 * 2f32.powi(-24) };
-        }
-        (0x1f, 0) => sign | 0x7f80_0000,
-        (0x1f, f) => sign | 0x7fc0_0000 | (f << 13),
-        (e, f) => sign | ((e + 112) << 23) | (f << 13),
-    };
-    f32::from_bits(bits)
 }

@@ -21,8 +21,8 @@ pub(crate) fn read(path: &Path) -> Result<Imported> {
         let d = t.data();
         let v: Vec<f32> = match t.dtype() {
             Dtype::F32 => super::native::f32s(d),
-            Dtype::F16 => d.chunks_exact(2).map(|b| super::onnx::f16_to_f32(u16::from_le_bytes([b[0], b[1]]))).collect(),
-            Dtype::BF16 => d.chunks_exact(2).map(|b| f32::from_bits((u16::from_le_bytes([b[0], b[1]]) as u32) << 16)).collect(),
+            Dtype::F16 => super::floats::f16_le(d),
+            Dtype::BF16 => super::floats::bf16_le(d),
             Dtype::F64 => d.chunks_exact(8).map(|b| f64::from_le_bytes(b.try_into().expect("8")) as f32).collect(),
             other => return Err(Error::input(path, format!("tensor {name} is {other:?}, not floating point"))),
         };

@@ -180,8 +180,8 @@ fn gather(t: &TensorRef, data: &[u8]) -> std::result::Result<Vec<f32>, String> {
     let size = t.dtype.size();
     let read: fn(&[u8]) -> f32 = match t.dtype {
         StorageDtype::F32 => |b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]),
-        StorageDtype::F16 => |b| super::onnx::f16_to_f32(u16::from_le_bytes([b[0], b[1]])),
-        StorageDtype::BF16 => |b| f32::from_bits((u16::from_le_bytes([b[0], b[1]]) as u32) << 16),
+        StorageDtype::F16 => |b| super::floats::f16_bits(u16::from_le_bytes([b[0], b[1]])),
+        StorageDtype::BF16 => |b| super::floats::bf16_bits(u16::from_le_bytes([b[0], b[1]])),
         StorageDtype::F64 => |b| f64::from_le_bytes(b[..8].try_into().expect("8")) as f32,
         StorageDtype::Other => return Err(format!("storage type {} is not floating point", t.dtype_name)),
     };
