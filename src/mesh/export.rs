@@ -10,14 +10,21 @@
 //! material whose baseColorTexture is that image, sampled with trilinear mipmapping and
 //! clamp-to-edge wrapping (an atlas must not wrap around).
 //!
+//! The JSON chunk is built with the `gltf` crate's typed document (`gltf::json`) and framed by
+//! its GLB writer, so every field name, enum code and chunk rule is the crate's.
+//!
 //! glTF has one index per vertex, so a GLB vertex is a distinct (position, uv) corner pair; the
 //! welded positions come back together when the GLB is loaded (exact f32 copies weld).
 
 use super::Mesh;
 use crate::error::{Error, Result};
 use glam::DVec3;
-use serde_json::json;
-use std::collections::HashMap;
+use gltf::json;
+use json::accessor::{ComponentType, Type as AccessorType};
+use json::mesh::Semantic;
+use json::validation::{Checked::Valid, USize64};
+use std::borrow::Cow;
+use std::collections::{BTreeMap, HashMap};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -73,10 +80,57 @@ pub fn vertex_normals(mesh: &Mesh) -> Vec<DVec3> {
     n.into_iter().map(|v| v.try_normalize().unwrap_or(DVec3::Z)).collect()
 }
 
-fn pad4(buf: &mut Vec<u8>, byte: u8) {
+fn pad4(buf: &mut Vec<u8>) {
     while buf.len() % 4 != 0 {
-        buf.push(byte);
+        buf.push(0);
     }
+}
+
+/// Append `bytes` to the BIN chunk as a new buffer view (4-byte aligned) and return its index.
+fn push_view(
+    root: &mut json::Root,
+    bin: &mut Vec<u8>,
+    bytes: &[u8],
+    target: Option<json::buffer::Target>,
+) -> json::Index<json::buffer::View> {
+    pad4(bin);
+    let start = bin.len();
+    bin.extend_from_slice(bytes);
+    root.push(json::buffer::View {
+        buffer: json::Index::new(0),
+        byte_length: USize64::from(bytes.len()),
+        byte_offset: Some(USize64::from(start)),
+        byte_stride: None,
+        name: None,
+        target: target.map(Valid),
+        extensions: None,
+        extras: Default::default(),
+    })
+}
+
+/// A tightly packed accessor over a whole buffer view.
+fn push_accessor(
+    root: &mut json::Root,
+    view: json::Index<json::buffer::View>,
+    component: ComponentType,
+    type_: AccessorType,
+    count: usize,
+    bounds: Option<([f32; 3], [f32; 3])>,
+) -> json::Index<json::Accessor> {
+    root.push(json::Accessor {
+        buffer_view: Some(view),
+        byte_offset: None,
+        count: USize64::from(count),
+        component_type: Valid(json::accessor::GenericComponentType(component)),
+        type_: Valid(type_),
+        min: bounds.map(|(lo, _)| json::Value::from(lo.to_vec())),
+        max: bounds.map(|(_, hi)| json::Value::from(hi.to_vec())),
+        name: None,
+        normalized: false,
+        sparse: None,
+        extensions: None,
+        extras: Default::default(),
+    })
 }
 
 /// The GLB bytes of a mesh (see the module docs).
@@ -103,106 +157,127 @@ pub fn glb_bytes(mesh: &Mesh, texture_png: Option<&[u8]>) -> Result<Vec<u8>> {
         }
     }
     let n = corners.len();
+    let mut root = json::Root {
+        asset: json::Asset { generator: Some(concat!("surftex ", env!("CARGO_PKG_VERSION")).into()), ..Default::default() },
+        ..Default::default()
+    };
     let mut bin: Vec<u8> = Vec::new();
-    let mut views = Vec::new();
-    let mut accessors = Vec::new();
-    let mut attributes = serde_json::Map::new();
+    let mut attributes = BTreeMap::new();
+    let vertex_data = Some(json::buffer::Target::ArrayBuffer);
 
-    // POSITION
+    // POSITION, with the bounds the specification requires.
     let mut lo = [f32::INFINITY; 3];
     let mut hi = [f32::NEG_INFINITY; 3];
-    let start = bin.len();
+    let mut bytes = Vec::with_capacity(n * 12);
     for &(p, _) in &corners {
         let q = mesh.positions[p as usize];
         let v = [q.x as f32, q.y as f32, q.z as f32];
         for k in 0..3 {
             lo[k] = lo[k].min(v[k]);
             hi[k] = hi[k].max(v[k]);
-            bin.extend_from_slice(&v[k].to_le_bytes());
+            bytes.extend_from_slice(&v[k].to_le_bytes());
         }
     }
-    views.push(json!({"buffer": 0, "byteOffset": start, "byteLength": bin.len() - start, "target": 34962}));
-    accessors.push(json!({"bufferView": views.len() - 1, "componentType": 5126, "count": n, "type": "VEC3",
-        "min": lo, "max": hi}));
-    attributes.insert("POSITION".into(), json!(accessors.len() - 1));
+    let view = push_view(&mut root, &mut bin, &bytes, vertex_data);
+    let a = push_accessor(&mut root, view, ComponentType::F32, AccessorType::Vec3, n, Some((lo, hi)));
+    attributes.insert(Valid(Semantic::Positions), a);
 
     // NORMAL
-    let start = bin.len();
+    bytes.clear();
     for &(p, _) in &corners {
         let q = normals[p as usize];
         for x in [q.x as f32, q.y as f32, q.z as f32] {
-            bin.extend_from_slice(&x.to_le_bytes());
+            bytes.extend_from_slice(&x.to_le_bytes());
         }
     }
-    views.push(json!({"buffer": 0, "byteOffset": start, "byteLength": bin.len() - start, "target": 34962}));
-    accessors.push(json!({"bufferView": views.len() - 1, "componentType": 5126, "count": n, "type": "VEC3"}));
-    attributes.insert("NORMAL".into(), json!(accessors.len() - 1));
+    let view = push_view(&mut root, &mut bin, &bytes, vertex_data);
+    let a = push_accessor(&mut root, view, ComponentType::F32, AccessorType::Vec3, n, None);
+    attributes.insert(Valid(Semantic::Normals), a);
 
     // TEXCOORD_0 (v flipped to glTF's downward t)
     if uv {
-        let start = bin.len();
+        bytes.clear();
         for &(_, t) in &corners {
             let q = mesh.uvs[t as usize];
-            bin.extend_from_slice(&(q.x as f32).to_le_bytes());
-            bin.extend_from_slice(&((1.0 - q.y) as f32).to_le_bytes());
+            bytes.extend_from_slice(&(q.x as f32).to_le_bytes());
+            bytes.extend_from_slice(&((1.0 - q.y) as f32).to_le_bytes());
         }
-        views.push(json!({"buffer": 0, "byteOffset": start, "byteLength": bin.len() - start, "target": 34962}));
-        accessors.push(json!({"bufferView": views.len() - 1, "componentType": 5126, "count": n, "type": "VEC2"}));
-        attributes.insert("TEXCOORD_0".into(), json!(accessors.len() - 1));
+        let view = push_view(&mut root, &mut bin, &bytes, vertex_data);
+        let a = push_accessor(&mut root, view, ComponentType::F32, AccessorType::Vec2, n, None);
+        attributes.insert(Valid(Semantic::TexCoords(0)), a);
     }
 
     // indices
-    let start = bin.len();
-    for i in &indices {
-        bin.extend_from_slice(&i.to_le_bytes());
-    }
-    views.push(json!({"buffer": 0, "byteOffset": start, "byteLength": bin.len() - start, "target": 34963}));
-    accessors.push(json!({"bufferView": views.len() - 1, "componentType": 5125, "count": indices.len(), "type": "SCALAR"}));
-    let index_accessor = accessors.len() - 1;
+    let bytes: Vec<u8> = indices.iter().flat_map(|i| i.to_le_bytes()).collect();
+    let view = push_view(&mut root, &mut bin, &bytes, Some(json::buffer::Target::ElementArrayBuffer));
+    let index_accessor = push_accessor(&mut root, view, ComponentType::U32, AccessorType::Scalar, indices.len(), None);
 
-    let mut root = json!({
-        "asset": {"version": "2.0", "generator": concat!("surftex ", env!("CARGO_PKG_VERSION"))},
-        "scene": 0,
-        "scenes": [{"nodes": [0]}],
-        "nodes": [{"mesh": 0}],
-        "meshes": [{"primitives": [{"attributes": attributes, "indices": index_accessor, "material": 0, "mode": 4}]}],
-        "materials": [{
-            "name": "surftex",
-            "pbrMetallicRoughness": {"baseColorFactor": [1.0, 1.0, 1.0, 1.0], "metallicFactor": 0.0, "roughnessFactor": 1.0},
-            "doubleSided": false
-        }],
-    });
+    // The material: white, non-metallic, fully rough; the texture (with UVs only) as its base
+    // colour, sampled with trilinear mipmapping and clamped to the edge.
+    let mut pbr = json::material::PbrMetallicRoughness {
+        base_color_factor: json::material::PbrBaseColorFactor([1.0; 4]),
+        metallic_factor: json::material::StrengthFactor(0.0),
+        roughness_factor: json::material::StrengthFactor(1.0),
+        ..Default::default()
+    };
     if let (Some(png), true) = (texture_png, uv) {
-        pad4(&mut bin, 0);
-        let start = bin.len();
-        bin.extend_from_slice(png);
-        views.push(json!({"buffer": 0, "byteOffset": start, "byteLength": png.len()}));
-        root["images"] = json!([{"bufferView": views.len() - 1, "mimeType": "image/png"}]);
-        // 9729 LINEAR, 9987 LINEAR_MIPMAP_LINEAR, 33071 CLAMP_TO_EDGE.
-        root["samplers"] = json!([{"magFilter": 9729, "minFilter": 9987, "wrapS": 33071, "wrapT": 33071}]);
-        root["textures"] = json!([{"source": 0, "sampler": 0}]);
-        root["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = json!({"index": 0, "texCoord": 0});
+        let view = push_view(&mut root, &mut bin, png, None);
+        let source = root.push(json::Image {
+            buffer_view: Some(view),
+            mime_type: Some(json::image::MimeType("image/png".into())),
+            name: None,
+            uri: None,
+            extensions: None,
+            extras: Default::default(),
+        });
+        let sampler = root.push(json::texture::Sampler {
+            mag_filter: Some(Valid(json::texture::MagFilter::Linear)),
+            min_filter: Some(Valid(json::texture::MinFilter::LinearMipmapLinear)),
+            wrap_s: Valid(json::texture::WrappingMode::ClampToEdge),
+            wrap_t: Valid(json::texture::WrappingMode::ClampToEdge),
+            ..Default::default()
+        });
+        let texture = root.push(json::Texture { source, sampler: Some(sampler), name: None, extensions: None, extras: Default::default() });
+        pbr.base_color_texture =
+            Some(json::texture::Info { index: texture, tex_coord: 0, extensions: None, extras: Default::default() });
     }
-    pad4(&mut bin, 0);
-    root["bufferViews"] = json!(views);
-    root["accessors"] = json!(accessors);
-    root["buffers"] = json!([{"byteLength": bin.len()}]);
+    let material = root.push(json::Material {
+        name: Some("surftex".into()),
+        pbr_metallic_roughness: pbr,
+        double_sided: false,
+        ..Default::default()
+    });
+    let gltf_mesh = root.push(json::Mesh {
+        primitives: vec![json::mesh::Primitive {
+            attributes,
+            indices: Some(index_accessor),
+            material: Some(material),
+            mode: Valid(json::mesh::Mode::Triangles),
+            targets: None,
+            extensions: None,
+            extras: Default::default(),
+        }],
+        name: None,
+        weights: None,
+        extensions: None,
+        extras: Default::default(),
+    });
+    let node = root.push(json::Node { mesh: Some(gltf_mesh), ..Default::default() });
+    let scene = root.push(json::Scene { nodes: vec![node], name: None, extensions: None, extras: Default::default() });
+    root.scene = Some(scene);
+    pad4(&mut bin);
+    root.push(json::Buffer { byte_length: USize64::from(bin.len()), name: None, uri: None, extensions: None, extras: Default::default() });
 
-    let mut json_bytes = serde_json::to_vec(&root).map_err(|e| Error::Internal(format!("glTF JSON: {e}")))?;
-    pad4(&mut json_bytes, b' ');
-    let total = 12 + 8 + json_bytes.len() + 8 + bin.len();
+    let json_bytes = json::serialize::to_vec(&root).map_err(|e| Error::Internal(format!("glTF JSON: {e}")))?;
+    // Header, the JSON chunk padded to 4 bytes and the BIN chunk (already a multiple of 4).
+    let total = 12 + 8 + json_bytes.len().next_multiple_of(4) + 8 + bin.len();
     if total > u32::MAX as usize {
         return Err(Error::Internal("mesh too large for a GLB file (4 GiB)".into()));
     }
-    let mut out = Vec::with_capacity(total);
-    out.extend_from_slice(b"glTF");
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&(total as u32).to_le_bytes());
-    out.extend_from_slice(&(json_bytes.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&json_bytes);
-    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&bin);
-    Ok(out)
+    let glb = gltf::binary::Glb {
+        header: gltf::binary::Header { magic: *b"glTF", version: 2, length: total as u32 },
+        json: Cow::Owned(json_bytes),
+        bin: Some(Cow::Owned(bin)),
+    };
+    glb.to_vec().map_err(|e| Error::Internal(format!("GLB: {e}")))
 }
