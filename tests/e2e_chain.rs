@@ -2,20 +2,12 @@
 //! on a small mesh at 64² with the real default weights, then the same chain again to check that
 //! the cache entries are reused.
 
-use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod weights_present;
 
-fn weights() -> Option<PathBuf> {
-    let w = Path::new(env!("CARGO_MANIFEST_DIR")).join("cache/weights/vgg16-imagenet.safetensors");
-    if w.is_file() {
-        return Some(w);
-    }
-    // In CI the weights must be there (`make test` runs `make weights` first): fail, don't skip.
-    assert!(std::env::var_os("CI").is_none(), "CI without {}: run `make weights`", w.display());
-    eprintln!("skipping: {} is missing (run `make weights`)", w.display());
-    None
-}
+use serde_json::Value;
+use std::path::Path;
+use std::process::Command;
+use weights_present::default_weights;
 
 /// Run a binary, check it succeeded, return its JSON line and its stderr.
 fn run(bin: &str, args: &[&str]) -> (Value, String) {
@@ -34,7 +26,7 @@ fn s(v: &Value, k: &str) -> String {
 
 #[test]
 fn whole_chain_on_a_small_mesh_at_64() {
-    let Some(weights) = weights() else { return };
+    let Some(weights) = default_weights() else { return };
     let tmp = tempfile::tempdir().unwrap();
     let cache = tmp.path().join("cache");
     let cache = cache.to_str().unwrap();

@@ -1,13 +1,14 @@
 //! The 2D network, its Grams, loss and gradient against golden values computed independently in
 //! PyTorch (float64) with the same weights (`../shared/fixtures/vgg16_2d_golden.safetensors`).
-//! Needs the default weights (`make weights`); without them the test says so and passes.
+//! Needs the default weights (`make weights`); without them the test says so and passes, except
+//! under CI, where it fails.
+
+mod weights_present;
 
 use safetensors::SafeTensors;
-use std::path::Path;
 use surftex::engine::{CpuEngine, Domain, Engine, LayerSet, Network};
 use surftex::weights::Vgg;
 
-const WEIGHTS: &str = "cache/weights/vgg16-imagenet.safetensors";
 const FIXTURE: &str = "../shared/fixtures/vgg16_2d_golden.safetensors";
 
 fn f32s(st: &SafeTensors, name: &str) -> Vec<f32> {
@@ -34,11 +35,8 @@ fn rel(a: &[f32], b: &[f32]) -> f64 {
 
 #[test]
 fn dense_vgg16_matches_pytorch_golden_values() {
-    if !Path::new(WEIGHTS).exists() {
-        eprintln!("SKIPPED: {WEIGHTS} is absent (run `make weights` first)");
-        return;
-    }
-    let vgg = Vgg::load(Path::new(WEIGHTS)).unwrap();
+    let Some(weights) = weights_present::default_weights() else { return };
+    let vgg = Vgg::load(&weights).unwrap();
     let bytes = std::fs::read(FIXTURE).unwrap();
     let st = SafeTensors::deserialize(&bytes).unwrap();
     let net = Network::new(&vgg, &LayerSet::All, "test").unwrap();

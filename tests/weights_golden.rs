@@ -6,10 +6,10 @@
 //! Needs `cache/weights/vgg16-imagenet.safetensors` (`make weights`; CI runs it first): skips
 //! with a message when it is absent (fails under CI).
 
-use std::path::Path;
+mod weights_present;
+
 use surftex::weights::{Arch, Preprocessing, Vgg};
 
-const WEIGHTS: &str = "cache/weights/vgg16-imagenet.safetensors";
 const GOLDEN: &str = "../shared/fixtures/vgg16_2d_golden.safetensors";
 
 fn golden_tensor(name: &str) -> (Vec<usize>, Vec<f32>) {
@@ -81,13 +81,8 @@ fn rel_err(a: &[f64], b: &[f32]) -> f64 {
 
 #[test]
 fn block1_conv1_gram_matches_pytorch_golden() {
-    if !Path::new(WEIGHTS).exists() {
-        // CI runs `make weights` first (`make test` depends on it): there, absence is a failure.
-        assert!(std::env::var_os("CI").is_none(), "CI without {WEIGHTS}: run `make weights`");
-        eprintln!("SKIPPED: {WEIGHTS} is absent; run `make weights` first");
-        return;
-    }
-    let vgg = Vgg::load(Path::new(WEIGHTS)).expect("default weights load");
+    let Some(weights) = weights_present::default_weights() else { return };
+    let vgg = Vgg::load(&weights).expect("default weights load");
     assert_eq!(vgg.arch, Arch::Vgg16);
     assert_eq!(vgg.preprocessing, Preprocessing::CaffeBgr);
     let l = &vgg.blocks[0][0];

@@ -10,16 +10,9 @@ pub fn asset(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/assets").join(rel)
 }
 
-pub fn default_weights() -> Option<PathBuf> {
-    let w = Path::new(env!("CARGO_MANIFEST_DIR")).join("cache/weights/vgg16-imagenet.safetensors");
-    if w.is_file() {
-        return Some(w);
-    }
-    // CI runs `make weights` first: there a missing file is a failure, not a skip.
-    assert!(std::env::var_os("CI").is_none(), "CI without {}: run `make weights`", w.display());
-    eprintln!("SKIPPED: {} is absent (run `make weights`)", w.display());
-    None
-}
+#[path = "../weights_present/mod.rs"]
+mod weights_present;
+pub use weights_present::default_weights;
 
 /// Unwrap `mesh` at `res`² and write its precompute file (6 levels) under `dir`.
 pub fn precompute_file(mesh: &Mesh, res: u32, dir: &Path) -> PathBuf {
