@@ -27,5 +27,6 @@ pub mod synth;
 pub mod render;
 pub mod inspect;
 pub mod cli;
+pub mod csr;
 
 pub use error::{Error, Result};

@@ -141,19 +141,7 @@ impl LevelOwned {
 impl PoolingOwned {
     /// A pooling from `group_of` (each item's group); groups are numbered 0..groups.
     pub fn from_group_of(group_of: Vec<u32>, groups: usize) -> Self {
-        let mut offsets = vec![0u32; groups + 1];
-        for &g in &group_of {
-            offsets[g as usize + 1] += 1;
-        }
-        for i in 0..groups {
-            offsets[i + 1] += offsets[i];
-        }
-        let mut fill = offsets.clone();
-        let mut members = vec![0u32; group_of.len()];
-        for (i, &g) in group_of.iter().enumerate() {
-            members[fill[g as usize] as usize] = i as u32;
-            fill[g as usize] += 1;
-        }
+        let (offsets, members) = crate::csr::by_row(groups, group_of.iter().enumerate().map(|(i, &g)| (g, i as u32)));
         PoolingOwned { offsets, members, group_of }
     }
     pub fn view(&self) -> Pooling<'_> {
@@ -165,26 +153,8 @@ impl PoolingOwned {
 /// ascending within a source (a counting sort, so deterministic and linear). Zero-weight slots
 /// are left out.
 pub fn transpose(count: usize, tap_index: &[u32], tap_weight: Option<&[f32]>) -> (Vec<u32>, Vec<u32>) {
-    let live = |slot: usize| tap_weight.map_or(true, |w| w[slot] != 0.0);
-    let mut offsets = vec![0u32; count + 1];
-    for (slot, &src) in tap_index.iter().enumerate() {
-        if live(slot) {
-            offsets[src as usize + 1] += 1;
-        }
-    }
-    for i in 0..count {
-        offsets[i + 1] += offsets[i];
-    }
-    let mut fill = offsets[..count].to_vec();
-    let mut slots = vec![0u32; offsets[count] as usize];
-    for (slot, &src) in tap_index.iter().enumerate() {
-        if live(slot) {
-            let f = &mut fill[src as usize];
-            slots[*f as usize] = slot as u32;
-            *f += 1;
-        }
-    }
-    (offsets, slots)
+    let live = move |&(slot, _): &(usize, &u32)| tap_weight.map_or(true, |w| w[slot] != 0.0);
+    crate::csr::by_row(count, tap_index.iter().enumerate().filter(live).map(|(slot, &src)| (src, slot as u32)))
 }
 
 impl SurfaceTables<'_> {

@@ -108,20 +108,7 @@ fn boundary_loops(vertex_count: usize, triangles: &[[u32; 3]], boundary_half: &[
         (t[e], t[(e + 1) % 3])
     };
     // Outgoing boundary half-edges per start vertex (CSR, deterministic order).
-    let mut start = vec![0u32; vertex_count + 1];
-    for &h in boundary_half {
-        start[edge(h).0 as usize + 1] += 1;
-    }
-    for v in 0..vertex_count {
-        start[v + 1] += start[v];
-    }
-    let mut fill = start.clone();
-    let mut out = vec![0u32; boundary_half.len()];
-    for &h in boundary_half {
-        let a = edge(h).0 as usize;
-        out[fill[a] as usize] = h;
-        fill[a] += 1;
-    }
+    let (start, out) = crate::csr::by_row(vertex_count, boundary_half.iter().map(|&h| (edge(h).0, h)));
     let mut used = vec![false; boundary_half.len()];
     let mut next_unused = start.clone();
     let mut take = |v: u32, used: &mut Vec<bool>| -> Option<u32> {

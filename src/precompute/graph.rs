@@ -57,24 +57,7 @@ impl Graph {
         let (foff, fdata) = concat(parts, n);
         let fwd = |i: usize| &fdata[foff[i] as usize..foff[i + 1] as usize];
         // Reverse edges by counting sort (rows visited in order, so reverse rows come out sorted).
-        let mut roff = vec![0u32; n + 1];
-        for i in 0..n {
-            for &j in fwd(i) {
-                roff[j as usize + 1] += 1;
-            }
-        }
-        for i in 0..n {
-            roff[i + 1] += roff[i];
-        }
-        let mut fill = roff[..n].to_vec();
-        let mut rev = vec![0u32; roff[n] as usize];
-        for i in 0..n {
-            for &j in fwd(i) {
-                rev[fill[j as usize] as usize] = i as u32;
-                fill[j as usize] += 1;
-            }
-        }
-        drop(fill);
+        let (roff, rev) = crate::csr::by_row(n, (0..n).flat_map(|i| fwd(i).iter().map(move |&j| (j, i as u32))));
         // Merge forward and reverse rows, in parallel chunks concatenated in order.
         let parts: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(CHUNK))
             .into_par_iter()
