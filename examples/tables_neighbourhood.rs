@@ -48,7 +48,7 @@ fn main() {
             let weights = l0.tap_weight.expect("level 0 is bilinear");
             let corners: Vec<String> = slots
                 .filter(|&s| weights[s] > 0.0)
-                .map(|s| format!("{:?}×{:.3}", pixel(l0.tap_index[s]), weights[s]))
+                .map(|s| format!("{:?}×{:.4}", pixel(l0.tap_index[s]), weights[s]))
                 .collect();
             let what = if k == CENTRE { " (centre)" } else { "" };
             println!("  level 0 tap {k} (dy, dx) = {:?}{what}: {}", offset(k), corners.join(" + "));
