@@ -191,7 +191,9 @@ pub unsafe fn array<'a, T>(ptr: *const T, count: u32) -> Result<&'a [T], String>
 /// `IndexFormat::Enum` and `ProgressCategory::Enum`), 1-byte `bool`, 8-byte pointers, each
 /// field at the next multiple of its alignment and the size rounded up to the struct's
 /// alignment. A mismatch here means the declarations above no longer say what the C++ side
-/// reads and writes, and the build stops.
+/// reads and writes, and the build stops. The numbers are worked out from the header by hand:
+/// having the C++ compiler state them (a `cc` build step with `static_assert`s) would need the
+/// vendored header's path, which xatlas-rs does not export (it declares no `links` key).
 #[cfg(target_pointer_width = "64")]
 const _: () = {
     use std::mem::{align_of, offset_of, size_of};
@@ -257,3 +259,21 @@ const _: () = {
     assert!(offset_of!(PackOptions, padding) == 20);
     assert!(size_of::<c_int>() == 4 && size_of::<bool>() == 1);
 };
+
+#[cfg(test)]
+mod tests {
+    use super::array;
+
+    #[test]
+    fn arrays_from_xatlas_pointers() {
+        let v = [7u32, 8, 9];
+        // SAFETY: v outlives the slices; the null cases never dereference.
+        unsafe {
+            assert_eq!(array(v.as_ptr(), 3).unwrap(), &v[..]);
+            assert_eq!(array(v.as_ptr(), 0).unwrap(), &[] as &[u32]);
+            assert_eq!(array::<u32>(std::ptr::null(), 0).unwrap(), &[] as &[u32]);
+            assert!(array::<u32>(std::ptr::null(), 2).is_err());
+            assert!(array((v.as_ptr() as *const u8).add(1) as *const u32, 1).is_err());
+        }
+    }
+}
