@@ -12,6 +12,8 @@ pub fn asset(rel: &str) -> PathBuf {
 
 #[path = "../weights_present/mod.rs"]
 mod weights_present;
+// Not every test binary that includes this module needs the weights (engine_grad does not).
+#[allow(unused_imports)]
 pub use weights_present::default_weights;
 
 /// Unwrap `mesh` at `res`² and write its precompute file (6 levels) under `dir`.
