@@ -222,8 +222,14 @@ fn thin_slab_never_pools_or_taps_through_its_thickness() {
         }
     }
     // Deeper taps only ever read adjacent groups (or the centre): overshoot is corrected.
-    for l in 1..t.levels.len() {
-        let lv = &t.levels[l];
+    assert_deeper_taps_adjacent(&c);
+}
+
+/// Every deeper-level tap reads its own group (the centre, or a replaced tap) or a group
+/// adjacent to it in the level's graph.
+fn assert_deeper_taps_adjacent(c: &Computed) {
+    for l in 1..c.tables.levels.len() {
+        let lv = &c.tables.levels[l];
         for g in 0..lv.count {
             for k in 0..TAPS {
                 let h = lv.tap_index[g * TAPS + k];
@@ -278,15 +284,7 @@ fn every_pooling_group_is_connected_and_inside_one_voxel() {
         }
         // Deeper taps only read the centre or a group adjacent to it (overshoot corrected),
         // and corrections did happen (groups of uneven sizes).
-        for l in 1..t.levels.len() {
-            let lv = &t.levels[l];
-            for g in 0..lv.count {
-                for k in 0..TAPS {
-                    let h = lv.tap_index[g * TAPS + k];
-                    assert!(h as usize == g || c.graphs[l].adjacent(g as u32, h), "level {l}: group {g} tap {k} -> {h} not adjacent");
-                }
-            }
-        }
+        assert_deeper_taps_adjacent(&c);
         assert!(c.stats.iter().map(|s| s.corrected).sum::<u64>() > 0);
         // Groups shrink by roughly 2x2 per level on these surfaces.
         let counts: Vec<usize> = t.levels.iter().map(|l| l.count).collect();
