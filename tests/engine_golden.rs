@@ -62,7 +62,7 @@ fn dense_vgg16_matches_pytorch_golden_values() {
     }
     assert_eq!(checked, 10);
     let mut grad = vec![0.0f32; 64 * 64 * 3];
-    let loss = engine.loss_grad(&input, &gs, &mut grad).unwrap();
+    let loss = engine.loss_grad(&input, &surftex::engine::Objective::style(&gs), &mut grad).unwrap();
     let want = f32s(&st, "loss")[0] as f64;
     assert!(((loss.total - want) / want).abs() < 1e-4, "loss {} vs golden {want}", loss.total);
     let gw = to_hwc(&f32s(&st, "grad_input"), 64 * 64);

@@ -10,13 +10,13 @@ use surftex::engine::{CpuEngine, Domain, Engine, LayerSet, Network};
 fn fd_check(engine: &mut CpuEngine, x: &[f32], target_img: &[f32]) {
     let targets = engine.grams(target_img).unwrap();
     let mut grad = vec![0.0f32; x.len()];
-    let loss = engine.loss_grad(x, &targets, &mut grad).unwrap();
+    let loss = engine.loss_grad(x, &surftex::engine::Objective::style(&targets), &mut grad).unwrap();
     assert!(loss.total.is_finite() && loss.total > 0.0);
     let gnorm: f64 = grad.iter().map(|g| (*g as f64).powi(2)).sum::<f64>().sqrt();
     assert!(gnorm > 0.0, "gradient is zero");
     let mut eval = |p: &[f32]| {
         let mut g = vec![0.0f32; p.len()];
-        engine.loss_grad(p, &targets, &mut g).unwrap().total
+        engine.loss_grad(p, &surftex::engine::Objective::style(&targets), &mut g).unwrap().total
     };
     // Directional derivatives along random directions and along the gradient itself.
     let mut dirs: Vec<Vec<f32>> = (0..3).map(|s| random_image(x.len() / 3, 100 + s).iter().map(|v| v - 0.5).collect()).collect();
@@ -74,11 +74,11 @@ fn mesh_gradient_matches_finite_differences() {
     // gives the same bits.
     let targets = engine.grams(&t).unwrap();
     let mut g1 = vec![0.0f32; x.len()];
-    let l1 = engine.loss_grad(&x, &targets, &mut g1).unwrap();
+    let l1 = engine.loss_grad(&x, &surftex::engine::Objective::style(&targets), &mut g1).unwrap();
     let f1 = engine.features(&x).unwrap();
     engine.set_recompute_threshold(0);
     let mut g2 = vec![0.0f32; x.len()];
-    let l2 = engine.loss_grad(&x, &targets, &mut g2).unwrap();
+    let l2 = engine.loss_grad(&x, &surftex::engine::Objective::style(&targets), &mut g2).unwrap();
     assert_eq!(l1, l2);
     assert_eq!(g1, g2);
     assert_eq!(f1, engine.features(&x).unwrap());

@@ -13,7 +13,7 @@ use super::domain::Domain;
 use super::gemm::matmul;
 use super::gram::{add_gradient, Gram};
 use super::network::{preprocess, preprocess_backward, Network, PackedConv, Stage};
-use super::{Engine, Loss};
+use super::{content, Engine, Loss, Objective};
 use crate::error::{Error, Result};
 use crate::tables::TAPS;
 use rayon::prelude::*;
@@ -230,18 +230,36 @@ impl Engine for CpuEngine<'_> {
         Ok(self.forward(rgb, false)?.0)
     }
 
-    fn loss_grad(&mut self, rgb: &[f32], targets: &[Gram], grad: &mut [f32]) -> Result<Loss> {
+    fn content_features(&mut self, rgb: &[f32]) -> Result<Vec<Vec<f32>>> {
+        let mut acts = self.features(rgb)?;
+        Ok(self.net.content.iter().map(|&i| std::mem::take(&mut acts[i])).collect())
+    }
+
+    fn loss_grad(&mut self, rgb: &[f32], objective: &Objective, grad: &mut [f32]) -> Result<Loss> {
         let net = self.net;
+        let targets = objective.style;
         if targets.len() != net.chosen.len()
             || targets.iter().zip(&net.chosen).any(|(t, &i)| t.channels != net.channels(i))
         {
             return Err(Error::Internal("target Grams do not match the network's layer set".into()));
         }
+        if let Some(c) = &objective.content {
+            let sizes_ok = c.features.len() == net.content.len()
+                && c.features.iter().zip(&net.content).all(|(p, &i)| {
+                    p.len() == self.domain.count(Self::out_level(&net.stages[i])) * net.channels(i)
+                });
+            if !sizes_ok {
+                return Err(Error::Internal("content features do not match the network's content layers".into()));
+            }
+        }
         let (grams, mut acts, x) = self.forward(rgb, true)?;
         let x = x.expect("kept input");
         let layers = net.chosen.len() as f64;
         let per_layer: Vec<f64> = grams.iter().zip(targets).map(|(g, t)| g.mse(t) / layers).collect();
-        let total = per_layer.iter().sum();
+        let style: f64 = per_layer.iter().sum();
+        let content_scale = objective.content.map_or(0.0, |c| c.weight / net.content.len().max(1) as f64);
+        let mut content_loss = 0.0;
+        let mut next_content = net.content.len();
 
         // Backward, deepest stage first; activations are dropped as soon as they are used so
         // the peak is the forward's.
@@ -262,6 +280,14 @@ impl Engine for CpuEngine<'_> {
             if next > 0 && net.chosen[next - 1] == i {
                 next -= 1;
                 add_gradient(&f, n, c, &grams[next], &targets[next], 1.0 / layers, &mut gi);
+            }
+            if let Some(ct) = &objective.content {
+                if next_content > 0 && net.content[next_content - 1] == i {
+                    next_content -= 1;
+                    let p = &ct.features[next_content];
+                    content_loss += content_scale * content::mse(&f[..n * c], p);
+                    content::add_gradient(&f[..n * c], p, content_scale, &mut gi);
+                }
             }
             g = Some(match stage {
                 Stage::Conv { level, conv } => {
@@ -288,6 +314,6 @@ impl Engine for CpuEngine<'_> {
         preprocess_backward(net.preprocessing, &dx, &mut grad[..dx.len()]);
         self.buffers.give(dx);
         self.buffers.give(x);
-        Ok(Loss { total, per_layer })
+        Ok(Loss { total: style + content_loss, per_layer, style, content: content_loss })
     }
 }

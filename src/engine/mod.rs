@@ -9,10 +9,12 @@
 //! - [`cpu`]: the native engine: gather-into-a-tile + GEMM convolutions, tiled so no full im2col
 //!   is ever built, exact backward through the transposed tables (a gather, no scatter races).
 //! - [`gram`]: Gram matrices, the loss and its gradient w.r.t. the features.
+//! - [`content`]: the style-transfer content term (feature MSE) and its gradient.
 //!
 //! Features are row-major `locations × channels` f32 throughout: a tap gathers one contiguous
 //! row, and Gram = FᵀF is one GEMM.
 
+pub mod content;
 pub mod cpu;
 pub mod domain;
 pub mod gemm;
@@ -26,12 +28,42 @@ pub use network::{LayerSet, Network};
 
 use crate::error::Result;
 
-/// The style loss of one evaluation: the total (mean over layers) and each layer's term
-/// (already divided by the number of layers, so the terms add up to the total).
+/// The loss of one evaluation: `total = style + content`. `style` is the mean over the style
+/// layers of the Gram MSE; `per_layer` holds each style layer's term (already divided by the
+/// number of layers, so the terms add up to `style`); `content` is 0 without a content term.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Loss {
     pub total: f64,
     pub per_layer: Vec<f64>,
+    pub style: f64,
+    pub content: f64,
+}
+
+/// What [`Engine::loss_grad`] minimizes: the style Grams, plus an optional content term.
+#[derive(Clone, Copy, Debug)]
+pub struct Objective<'a> {
+    /// Target Grams of the network's style layers (`Network::chosen`), in that order (from
+    /// [`Engine::grams`] of the exemplar).
+    pub style: &'a [Gram],
+    pub content: Option<Content<'a>>,
+}
+
+/// The content term: `weight · mean over content layers of mean((F − P)²)`, F the features of
+/// the optimized texture at a content layer, P the fixed target features there.
+#[derive(Clone, Copy, Debug)]
+pub struct Content<'a> {
+    /// Target features of the network's content layers (`Network::content`), in that order,
+    /// each `locations × channels` of its layer (from [`Engine::content_features`] of the
+    /// content texture).
+    pub features: &'a [Vec<f32>],
+    pub weight: f64,
+}
+
+impl<'a> Objective<'a> {
+    /// Plain synthesis: style Grams only.
+    pub fn style(style: &'a [Gram]) -> Objective<'a> {
+        Objective { style, content: None }
+    }
 }
 
 /// What synth needs from an engine. Images are RGB in [0,1], `locations × 3` row-major, over the
@@ -42,7 +74,11 @@ pub trait Engine {
     fn locations(&self) -> usize;
     /// Gram matrices of the chosen layers, in the order of the network's layer set.
     fn grams(&mut self, rgb: &[f32]) -> Result<Vec<Gram>>;
-    /// The loss against `targets` (from [`Engine::grams`] of the exemplar) and its gradient
-    /// w.r.t. `rgb`, written to `grad` (same shape as `rgb`).
-    fn loss_grad(&mut self, rgb: &[f32], targets: &[Gram], grad: &mut [f32]) -> Result<Loss>;
+    /// Features of the network's content layers (`Network::content`, in that order), each
+    /// `locations × channels` of its layer: the targets of a content term.
+    fn content_features(&mut self, rgb: &[f32]) -> Result<Vec<Vec<f32>>>;
+    /// The loss of `objective` and its gradient w.r.t. `rgb`, written to `grad` (same shape as
+    /// `rgb`). The content term's gradient enters the backward pass at the content layers'
+    /// outputs, next to the Gram gradients of the style layers.
+    fn loss_grad(&mut self, rgb: &[f32], objective: &Objective, grad: &mut [f32]) -> Result<Loss>;
 }

@@ -52,6 +52,9 @@ pub struct Network {
     pub preprocessing: Preprocessing,
     /// Indices into `stages` of the layers whose Grams enter the loss, ascending.
     pub chosen: Vec<usize>,
+    /// Indices into `stages` of the content layers (style transfer), ascending; empty for plain
+    /// synthesis. See [`Network::with_content`].
+    pub content: Vec<usize>,
 }
 
 /// Which outputs enter the loss.
@@ -112,12 +115,31 @@ impl Network {
         if chosen.is_empty() {
             return Err(Error::input(what, "no layers chosen for the loss"));
         }
-        Ok(Network { stages, names, preprocessing: vgg.preprocessing, chosen })
+        Ok(Network { stages, names, preprocessing: vgg.preprocessing, chosen, content: Vec::new() })
     }
 
-    /// Stages the forward pass must run (up to the deepest chosen layer).
+    /// The same plan with content layers (style transfer): the outputs whose features enter
+    /// the content term. Unknown names are an input error on `what`.
+    pub fn with_content(mut self, layers: &[String], what: &str) -> Result<Network> {
+        let mut idx = Vec::new();
+        for w in layers {
+            match self.names.iter().position(|n| n == w) {
+                Some(i) => idx.push(i),
+                None => return Err(Error::input(what, format!("unknown layer {w:?} (layers: {})", self.names.join(", ")))),
+            }
+        }
+        if idx.is_empty() {
+            return Err(Error::input(what, "no content layers chosen"));
+        }
+        idx.sort_unstable();
+        idx.dedup();
+        self.content = idx;
+        Ok(self)
+    }
+
+    /// Stages the forward pass must run (up to the deepest chosen style or content layer).
     pub fn depth(&self) -> usize {
-        self.chosen.last().map_or(0, |&i| i + 1)
+        self.chosen.iter().chain(&self.content).max().map_or(0, |&i| i + 1)
     }
 
     /// Levels the domain must provide for [`Network::depth`] stages.
@@ -130,6 +152,11 @@ impl Network {
             })
             .max()
             .unwrap_or(1)
+    }
+
+    /// Names of the content layers, in the order of [`Network::content`].
+    pub fn content_names(&self) -> Vec<String> {
+        self.content.iter().map(|&i| self.names[i].clone()).collect()
     }
 
     /// Names of the chosen layers, in loss order.
