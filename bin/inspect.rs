@@ -1,5 +1,6 @@
 //! `inspect FILE`: summary of a precompute file or weights; `--verify`, `--export DIR` (.npy),
-//! `--png DIR` (pictures on the UV layout); `--import-to OUT` converts weights.
+//! `--png DIR` (pictures on the UV layout); `--import-to OUT` converts weights; `--ao OUT.png`
+//! bakes a precompute's ambient occlusion.
 use clap::Parser;
 use std::path::PathBuf;
 use surftex::weights::{Arch, Preprocessing};
@@ -33,6 +34,12 @@ struct Args {
     /// Licence written into imported weights' metadata.
     #[arg(long)]
     license: Option<String>,
+    /// Bake the ambient occlusion of a precompute file's used texels into OUT (PNG, grey).
+    #[arg(long, value_name = "OUT")]
+    ao: Option<PathBuf>,
+    /// Rays per texel of the AO bake (default 64).
+    #[arg(long, value_name = "N")]
+    ao_rays: Option<usize>,
 }
 
 fn parse_preprocessing(s: &str) -> Result<Preprocessing, String> {
@@ -59,6 +66,8 @@ fn main() {
         preprocessing: a.preprocessing,
         source: a.source,
         license: a.license,
+        ao: a.ao,
+        ao_rays: a.ao_rays,
     };
     surftex::cli::run("inspect", move || surftex::inspect::run(&req));
 }

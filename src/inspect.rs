@@ -22,6 +22,10 @@ pub struct Request {
     pub preprocessing: Option<Preprocessing>,
     pub source: Option<String>,
     pub license: Option<String>,
+    /// Bake the ambient occlusion of a precompute file's texels into this PNG.
+    pub ao: Option<PathBuf>,
+    /// Rays per texel of that bake (default [`crate::ao::AoOptions`]'s).
+    pub ao_rays: Option<usize>,
 }
 
 pub fn run(req: &Request) -> Result<serde_json::Value> {
@@ -34,6 +38,10 @@ pub fn run(req: &Request) -> Result<serde_json::Value> {
             ..Default::default()
         };
         return weights::import_with(&req.file, dst, &opts);
+    }
+    if let Some(png) = &req.ao {
+        let opts = crate::ao::AoOptions { rays: req.ao_rays.unwrap_or(crate::ao::AoOptions::default().rays), ..Default::default() };
+        return crate::ao::write_png(&req.file, png, &opts);
     }
     match sniff(&req.file)? {
         Kind::Precompute => precompute::inspect(

@@ -12,6 +12,8 @@
 //! - [`engine`]: the networks (2D VGG, surface VGG), Gram loss and gradients (CPU).
 //! - [`synth`]: the optimization loop and its outputs.
 //! - [`render`]: headless wgpu views of a textured mesh.
+//! - [`content`], [`ao`]: content textures for style transfer (layout image, textured mesh,
+//!   baked ambient occlusion).
 //! - [`cache`], [`atomic`], [`error`]: content-addressed artifacts, atomic writes, error types.
 
 pub mod atomic;
@@ -27,5 +29,7 @@ pub mod synth;
 pub mod render;
 pub mod inspect;
 pub mod cli;
+pub mod ao;
+pub mod content;
 
 pub use error::{Error, Result};

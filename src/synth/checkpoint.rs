@@ -17,6 +17,8 @@ pub struct Checkpoint {
     pub texels: Vec<f32>,
     pub adam: Adam,
     pub losses: Vec<f64>,
+    /// (style, content) parts of each step's loss, for style transfer; empty otherwise.
+    pub loss_parts: Vec<[f64; 2]>,
     /// Hash of the inputs and settings that must match to resume.
     pub fingerprint: String,
 }
@@ -29,12 +31,16 @@ impl Checkpoint {
     pub fn to_bytes(&self) -> Result<Vec<u8>> {
         let n = self.texels.len();
         let losses: Vec<u8> = self.losses.iter().flat_map(|v| v.to_le_bytes()).collect();
-        let views = vec![
+        let parts: Vec<u8> = self.loss_parts.iter().flatten().flat_map(|v| v.to_le_bytes()).collect();
+        let mut views = vec![
             ("texels", TensorView::new(Dtype::F32, vec![n], f32_bytes(&self.texels))),
             ("adam_m", TensorView::new(Dtype::F32, vec![n], f32_bytes(&self.adam.m))),
             ("adam_v", TensorView::new(Dtype::F32, vec![n], f32_bytes(&self.adam.v))),
             ("losses", TensorView::new(Dtype::F64, vec![self.losses.len()], &losses)),
         ];
+        if !self.loss_parts.is_empty() {
+            views.push(("loss_parts", TensorView::new(Dtype::F64, vec![self.loss_parts.len(), 2], &parts)));
+        }
         let views: Vec<(&str, TensorView)> = views
             .into_iter()
             .map(|(k, v)| v.map(|v| (k, v)))
@@ -74,7 +80,17 @@ impl Checkpoint {
             return Err(bad("losses is not f64".into()));
         }
         let losses: Vec<f64> = lt.data().chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap())).collect();
+        let loss_parts: Vec<[f64; 2]> = match st.tensor("loss_parts") {
+            Ok(t) if t.dtype() == Dtype::F64 => {
+                t.data().chunks_exact(16).map(|c| [0, 8].map(|o| f64::from_le_bytes(c[o..o + 8].try_into().unwrap()))).collect()
+            }
+            Ok(_) => return Err(bad("loss_parts is not f64".into())),
+            Err(_) => Vec::new(),
+        };
         let step = num("step")? as usize;
+        if !loss_parts.is_empty() && loss_parts.len() != step {
+            return Err(bad("inconsistent sizes".into()));
+        }
         if m.len() != texels.len() || v.len() != texels.len() || losses.len() != step {
             return Err(bad("inconsistent sizes".into()));
         }
@@ -83,6 +99,6 @@ impl Checkpoint {
         adam.v = v;
         adam.t = num("adam_t")?;
         let fingerprint = meta.get("fingerprint").cloned().ok_or_else(|| bad("missing fingerprint".into()))?;
-        Ok(Checkpoint { step, texels, adam, losses, fingerprint })
+        Ok(Checkpoint { step, texels, adam, losses, loss_parts, fingerprint })
     }
 }

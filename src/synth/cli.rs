@@ -53,6 +53,20 @@ pub struct Args {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Style transfer: keep this content. An image in the precompute's UV layout, a textured
+    /// mesh (.obj with map_Kd, .gltf/.glb with a base-colour texture), or `ao` (the mesh's
+    /// ambient occlusion, also written as ao.png). Default layers become block1..5_conv1.
+    #[arg(long, value_name = "SOURCE")]
+    pub content: Option<String>,
+    /// Weight of the content term (with --content).
+    #[arg(long, default_value_t = crate::content::CONTENT_WEIGHT)]
+    pub content_weight: f64,
+    /// Layers whose features enter the content term, comma-separated (with --content).
+    #[arg(long, default_value = crate::content::CONTENT_LAYER)]
+    pub content_layers: String,
+    /// Rays per texel of the AO bake (with --content ao).
+    #[arg(long, default_value_t = crate::ao::AoOptions::default().rays)]
+    pub ao_rays: usize,
 }
 
 pub fn main(args: Args) -> Result<serde_json::Value> {
@@ -80,6 +94,7 @@ pub fn main(args: Args) -> Result<serde_json::Value> {
     opts.milestones = milestones;
     opts.seed = args.seed;
     opts.layers = match args.layers {
+        None if args.content.is_some() => LayerSet::Named(crate::content::STYLE_LAYERS.map(String::from).to_vec()),
         None => LayerSet::All,
         Some(s) => LayerSet::Named(s.split(',').map(|x| x.trim().to_string()).filter(|x| !x.is_empty()).collect()),
     };
@@ -88,5 +103,10 @@ pub fn main(args: Args) -> Result<serde_json::Value> {
     opts.resume = args.resume;
     opts.checkpoint_every = args.checkpoint_every;
     opts.progress = !args.quiet;
+    opts.content = args.content.as_deref().map(|s| super::ContentOptions {
+        source: crate::content::Source::parse(s, crate::ao::AoOptions { rays: args.ao_rays, ..Default::default() }),
+        weight: args.content_weight,
+        layers: args.content_layers.split(',').map(|x| x.trim().to_string()).filter(|x| !x.is_empty()).collect(),
+    });
     Ok(run(&opts)?.json())
 }

@@ -14,11 +14,12 @@
 pub mod adam;
 pub mod checkpoint;
 pub mod cli;
+pub mod content;
 pub mod image_io;
 pub mod plot;
 
 use crate::atomic;
-use crate::engine::{CpuEngine, Domain, Engine, Gram, LayerSet, Network};
+use crate::engine::{Content, CpuEngine, Domain, Engine, Gram, LayerSet, Network, Objective};
 use crate::error::{Error, Result};
 use crate::precompute::Precompute;
 use crate::weights::Vgg;
@@ -48,6 +49,18 @@ pub struct Options {
     pub checkpoint_every: usize,
     /// Show a progress bar on stderr.
     pub progress: bool,
+    /// Style transfer: keep this content (`--content`); `None` for plain synthesis.
+    pub content: Option<ContentOptions>,
+}
+
+/// Style transfer (`--content`): the content source and its term. The reference code's
+/// defaults are [`crate::content::CONTENT_WEIGHT`], [`crate::content::CONTENT_LAYER`], and
+/// style layers [`crate::content::STYLE_LAYERS`] (set `Options::layers` to those).
+#[derive(Clone, Debug)]
+pub struct ContentOptions {
+    pub source: crate::content::Source,
+    pub weight: f64,
+    pub layers: Vec<String>,
 }
 
 impl Options {
@@ -68,6 +81,7 @@ impl Options {
             resume: false,
             checkpoint_every: 50,
             progress: true,
+            content: None,
         }
     }
 }
@@ -88,6 +102,8 @@ pub struct Outcome {
     pub seconds: f64,
     pub seconds_per_step: f64,
     pub losses: Vec<f64>,
+    /// Style transfer: source, settings and the final loss's parts (`null` otherwise).
+    pub content: Option<serde_json::Value>,
 }
 
 impl Outcome {
@@ -105,6 +121,7 @@ impl Outcome {
             "steps_run": self.steps_run,
             "seconds": self.seconds,
             "seconds_per_step": self.seconds_per_step,
+            "content": self.content,
         })
     }
 }
@@ -142,24 +159,41 @@ pub fn optimize(
     steps: usize,
     lr: f64,
     milestones: &[usize],
+    each: impl FnMut(&Checkpoint) -> Result<()>,
+) -> Result<()> {
+    optimize_objective(engine, &Objective::style(targets), state, steps, lr, milestones, each)
+}
+
+/// [`optimize`] for any objective (style transfer: with a content term, whose per-step parts
+/// go to `state.loss_parts`).
+pub fn optimize_objective(
+    engine: &mut dyn Engine,
+    objective: &Objective,
+    state: &mut Checkpoint,
+    steps: usize,
+    lr: f64,
+    milestones: &[usize],
     mut each: impl FnMut(&Checkpoint) -> Result<()>,
 ) -> Result<()> {
     let mut grad = vec![0.0f32; state.texels.len()];
     while state.step < steps {
-        let loss = engine.loss_grad(&state.texels, targets, &mut grad)?;
+        let loss = engine.loss_grad(&state.texels, objective, &mut grad)?;
         if !loss.total.is_finite() {
             return Err(Error::Internal(format!("loss became {} at step {}", loss.total, state.step)));
         }
         let lr_now = scheduled_lr(lr, milestones, state.step);
         state.adam.step(&mut state.texels, &grad, lr_now, 0.0, 1.0);
         state.losses.push(loss.total);
+        if objective.content.is_some() {
+            state.loss_parts.push([loss.style, loss.content]);
+        }
         state.step += 1;
         each(state)?;
     }
     Ok(())
 }
 
-fn fingerprint(opts: &Options, pre: &Precompute, layers: &[String]) -> Result<String> {
+fn fingerprint(opts: &Options, pre: &Precompute, layers: &[String], content: Option<&[f32]>) -> Result<String> {
     let mut h = blake3::Hasher::new();
     let mut field = |label: &str, bytes: &[u8]| {
         h.update(&(label.len() as u64).to_le_bytes());
@@ -179,6 +213,13 @@ fn fingerprint(opts: &Options, pre: &Precompute, layers: &[String]) -> Result<St
     field("lr", &opts.lr.to_le_bytes());
     let ms: Vec<u8> = opts.milestones.iter().flat_map(|m| (*m as u64).to_le_bytes()).collect();
     field("milestones", &ms);
+    // Style transfer: the content texels themselves (whatever their source) and the term.
+    if let (Some(c), Some(texels)) = (&opts.content, content) {
+        field("content_kind", c.source.kind().as_bytes());
+        field("content", blake3::hash(bytemuck::cast_slice(texels)).as_bytes());
+        field("content_weight", &c.weight.to_le_bytes());
+        field("content_layers", c.layers.join(",").as_bytes());
+    }
     Ok(h.finalize().to_hex().to_string())
 }
 
@@ -191,6 +232,10 @@ pub fn run(opts: &Options) -> Result<Outcome> {
     let vgg = Vgg::load(&opts.weights)?;
     let net = Network::new(&vgg, &opts.layers, "--layers")?;
     drop(vgg); // the network holds the packed copies
+    let net = match &opts.content {
+        Some(c) => net.with_content(&c.layers, "--content-layers")?,
+        None => net,
+    };
     if tables.levels.len() < net.levels_needed() {
         return Err(Error::input(
             &opts.precompute,
@@ -206,7 +251,11 @@ pub fn run(opts: &Options) -> Result<Outcome> {
         return Err(Error::input(&opts.precompute, "has no used texels"));
     }
     let targets = style_targets(&net, &opts.style, opts.style_scale)?;
-    let print = fingerprint(opts, &pre, &net.chosen_names())?;
+    let content = match &opts.content {
+        Some(c) => Some(content::prepare(c, &pre)?),
+        None => None,
+    };
+    let print = fingerprint(opts, &pre, &net.chosen_names(), content.as_ref().map(|c| &c.texels[..]))?;
     let n = tables.levels[0].count;
     let ckpt_path = opts.out.join("checkpoint.safetensors");
 
@@ -223,11 +272,23 @@ pub fn run(opts: &Options) -> Result<Outcome> {
         }
         c
     } else {
-        Checkpoint { step: 0, texels: initial_texels(n, opts.seed), adam: Adam::new(n * 3), losses: Vec::new(), fingerprint: print }
+        let texels = match &content {
+            Some(c) => c.texels.clone(), // style transfer starts from the content
+            None => initial_texels(n, opts.seed),
+        };
+        Checkpoint { step: 0, texels, adam: Adam::new(n * 3), losses: Vec::new(), loss_parts: Vec::new(), fingerprint: print }
     };
     std::fs::create_dir_all(&opts.out).map_err(|e| Error::io(&opts.out, e))?;
 
     let mut engine = CpuEngine::new(&net, Domain::Surface(tables.clone()))?;
+    let content_targets = match &content {
+        Some(c) => Some(engine.content_features(&c.texels)?),
+        None => None,
+    };
+    let objective = Objective {
+        style: &targets,
+        content: content_targets.as_ref().zip(opts.content.as_ref()).map(|(f, c)| Content { features: f, weight: c.weight }),
+    };
     let first_step = state.step;
     let bar = if opts.progress { indicatif::ProgressBar::new(opts.steps as u64) } else { indicatif::ProgressBar::hidden() };
     bar.set_style(
@@ -237,7 +298,7 @@ pub fn run(opts: &Options) -> Result<Outcome> {
     bar.set_position(first_step as u64);
     let loop_start = Instant::now();
     let every = opts.checkpoint_every;
-    optimize(&mut engine, &targets, &mut state, opts.steps, opts.lr, &opts.milestones, |s| {
+    optimize_objective(&mut engine, &objective, &mut state, opts.steps, opts.lr, &opts.milestones, |s| {
         bar.set_position(s.step as u64);
         bar.set_message(format!("loss {:.4e}", s.losses.last().copied().unwrap_or(f64::NAN)));
         if every > 0 && s.step % every == 0 && s.step < opts.steps {
@@ -250,8 +311,14 @@ pub fn run(opts: &Options) -> Result<Outcome> {
     let steps_run = state.step - first_step;
 
     // The loss of the texture actually written (the log holds the loss before each update).
-    let final_grams = engine.grams(&state.texels)?;
-    let final_loss: f64 = final_grams.iter().zip(&targets).map(|(g, t)| g.mse(t)).sum::<f64>() / targets.len() as f64;
+    let (final_loss, final_parts) = if objective.content.is_some() {
+        let mut g = vec![0.0f32; state.texels.len()];
+        let l = engine.loss_grad(&state.texels, &objective, &mut g)?;
+        (l.total, Some([l.style, l.content]))
+    } else {
+        let final_grams = engine.grams(&state.texels)?;
+        (final_grams.iter().zip(&targets).map(|(g, t)| g.mse(t)).sum::<f64>() / targets.len() as f64, None)
+    };
     let initial_loss = state.losses.first().copied().unwrap_or(final_loss);
 
     // Outputs.
@@ -260,13 +327,21 @@ pub fn run(opts: &Options) -> Result<Outcome> {
     let texture = atomic::write_bytes(opts.out.join("texture.png"), &png)?;
     let exr = if opts.exr { Some(atomic::write_bytes(opts.out.join("texture.exr"), &image_io::exr_bytes(&img)?)?) } else { None };
     // One row per step: the loss of the texture that step started from.
-    let loss_csv = atomic::write_with(opts.out.join("loss.csv"), |w| {
-        writeln!(w, "step,loss")?;
-        for (i, l) in state.losses.iter().enumerate() {
-            writeln!(w, "{i},{l:.9e}")?;
-        }
-        Ok(())
-    })?;
+    let loss_csv = if objective.content.is_some() {
+        content::write_loss_csv(&opts.out.join("loss.csv"), &state)?
+    } else {
+        atomic::write_with(opts.out.join("loss.csv"), |w| {
+            writeln!(w, "step,loss")?;
+            for (i, l) in state.losses.iter().enumerate() {
+                writeln!(w, "{i},{l:.9e}")?;
+            }
+            Ok(())
+        })?
+    };
+    let content_json = match (&content, &opts.content) {
+        (Some(c), Some(o)) => Some(content::outputs(c, o, &tables, &opts.out, final_parts.unwrap_or_default())?),
+        _ => None,
+    };
     let mut curve = state.losses.clone();
     curve.push(final_loss);
     let loss_png = atomic::write_bytes(opts.out.join("loss.png"), &plot::loss_png(&curve)?)?;
@@ -286,6 +361,7 @@ pub fn run(opts: &Options) -> Result<Outcome> {
         seconds: start.elapsed().as_secs_f64(),
         seconds_per_step: if steps_run > 0 { loop_seconds / steps_run as f64 } else { 0.0 },
         losses: state.losses,
+        content: content_json,
     })
 }
 
