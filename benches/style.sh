@@ -1,17 +1,19 @@
 #!/usr/bin/env bash
 # `make bench-style`: style transfer's figures, each beside its baseline, in one run.
-#   AO bake:  wall and CPU seconds of the whole per-texel AO bake (64 rays, BVH build included)
+#   AO bake:  wall and CPU seconds of the whole per-texel AO bake (AO_RAYS rays, default 32 as
+#             synth and inspect, BVH build included)
 #             for Spot and the bunny at 1024², against the goal of 5 s on 2 cores; its error
 #             against a reference with REF_RAYS rays (every 16th texel).
 #   s/step:   style transfer (`--content ao`: 5 style layers + block4_conv2 content) next to
 #             plain synthesis (every conv and pool output) on the same mesh and resolution
 #             (Spot 256², STEPS steps each, interleaved twice), as a ratio.
-# Usage: style.sh BIN_DIR WEIGHTS CACHE   (env: THREADS, STEPS, REF_RAYS, CARGO)
+# Usage: style.sh BIN_DIR WEIGHTS CACHE   (env: THREADS, STEPS, AO_RAYS, REF_RAYS, CARGO)
 set -euo pipefail
 bin=$1 weights=$2 cache=$3
 threads=${THREADS:-$(nproc)}
 steps=${STEPS:-6}
 ref_rays=${REF_RAYS:-1024}
+ao_rays=${AO_RAYS:-32}
 cargo=${CARGO:-cargo}
 assets=../shared/assets
 style=$assets/styles/great_wave.jpg
@@ -30,7 +32,7 @@ bunny=$(tables stanford-bunny 1024)
 spot256=$(tables spot 256)
 
 echo "bench-style: AO bakes ($threads threads, reference $ref_rays rays)" >&2
-RAYON_NUM_THREADS=$threads $cargo bench -q --bench style_ao -- 64 "$ref_rays" 16 "$spot" "$bunny" > "$out/ao.jsonl"
+RAYON_NUM_THREADS=$threads $cargo bench -q --bench style_ao -- "$ao_rays" "$ref_rays" 16 "$spot" "$bunny" > "$out/ao.jsonl"
 
 echo "bench-style: s/step, plain synthesis and style transfer on Spot 256² ($steps steps each, twice)" >&2
 run() { "$bin/synth" "$spot256" "$style" --weights "$weights" --steps "$steps" --quiet --threads "$threads" --out "$out/$1" "${@:2}"; }

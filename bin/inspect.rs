@@ -37,7 +37,7 @@ struct Args {
     /// Bake the ambient occlusion of a precompute file's used texels into OUT (PNG, grey).
     #[arg(long, value_name = "OUT")]
     ao: Option<PathBuf>,
-    /// Rays per texel of the AO bake (default 64).
+    /// Rays per texel of the AO bake (default 32).
     #[arg(long, value_name = "N")]
     ao_rays: Option<usize>,
 }

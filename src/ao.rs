@@ -33,7 +33,7 @@ pub struct AoOptions {
 
 impl Default for AoOptions {
     fn default() -> Self {
-        AoOptions { rays: 64, seed: 0 }
+        AoOptions { rays: 32, seed: 0 }
     }
 }
 
