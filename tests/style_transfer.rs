@@ -289,3 +289,42 @@ fn style_transfer_keeps_the_content_while_the_style_loss_falls() {
     assert!(r > 0.72, "luminance correlation with the content {r:.3}");
     assert!(r > r0 + 0.04, "the content term keeps the content: correlation {r:.3}, without it {r0:.3}");
 }
+
+#[test]
+fn resume_fingerprint_includes_the_content() {
+    let Some(weights) = default_weights() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let mesh = unwrap_mesh(&cube(1, false), &UnwrapOptions { resolution: 64, ..Default::default() }).unwrap().mesh;
+    let tables = write_tables(&mesh, 64, dir.path());
+    let pre = Precompute::open(&tables).unwrap();
+    let paint_img = |k: f32| {
+        let texels: Vec<f32> = painted_texels(&pre).iter().map(|v| v * k).collect();
+        surftex::synth::image_io::dilated_texture(&pre.tables(), &texels)
+    };
+    let (a, b) = (dir.path().join("a.png"), dir.path().join("b.png"));
+    write_png(&a, &paint_img(1.0));
+    write_png(&b, &paint_img(0.5));
+    let opts = |src: &Path, weight: f64, steps: usize| {
+        let mut o = surftex::synth::Options::new(tables.clone(), asset("styles/pebbles.jpg"), weights.clone(), dir.path().join("out"));
+        o.steps = steps;
+        o.style_scale = 0.25;
+        o.progress = false;
+        o.resume = true;
+        o.layers = surftex::engine::LayerSet::Named(content::STYLE_LAYERS.map(String::from).to_vec());
+        o.content = Some(surftex::synth::ContentOptions { source: Source::Layout(src.to_path_buf()), weight, layers: vec![content::CONTENT_LAYER.into()] });
+        o
+    };
+    let first = surftex::synth::run(&opts(&a, 1e3, 2)).unwrap();
+    assert_eq!(first.steps_run, 2);
+    // Same content and settings: continues, and loss.csv keeps the parts of the resumed steps.
+    let resumed = surftex::synth::run(&opts(&a, 1e3, 3)).unwrap();
+    assert_eq!(resumed.steps_run, 1);
+    let csv = std::fs::read_to_string(&resumed.loss_csv).unwrap();
+    assert_eq!(csv.lines().count(), 4);
+    assert!(csv.lines().all(|l| l.split(',').count() == 4));
+    // Another content image, or another weight: another run, refused.
+    for o in [opts(&b, 1e3, 4), opts(&a, 2e3, 4)] {
+        let e = surftex::synth::run(&o).unwrap_err();
+        assert!(matches!(e, surftex::Error::Input { .. }) && e.to_string().contains("another run"), "{e}");
+    }
+}
