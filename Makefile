@@ -98,7 +98,7 @@ $(OUT)/%/render/sheet.png: $(OUT)/%/synth.json | vulkan
 
 # ---- benchmarks --------------------------------------------------------------------------
 # Every stage's benchmark (mk/<stage>.mk), then all their figures in one report.
-BENCHES ?= unwrap precompute weights synth render
+BENCHES ?= unwrap precompute weights synth render style
 .PHONY: bench
 bench: build
 	@mkdir -p $(OUT)/bench
