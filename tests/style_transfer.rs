@@ -116,8 +116,17 @@ fn transfer_between_two_triangulations_reproduces_the_texture() {
     let got = content::texels(&Source::Mesh(src.clone()), &pb).unwrap();
     let want = painted_texels(&pb);
     let q = psnr(&got, &want);
-    // Bilinear reconstruction of a 256² painting (chart borders filled by dilation): ~40 dB.
-    assert!(q > 35.0, "transfer PSNR {q:.1} dB");
+    // Bilinear reconstruction of a 256² painting (chart borders filled by dilation): measured
+    // 59.9 dB; half a texel of misregistration would cost about 20 dB.
+    eprintln!("transfer PSNR {q:.1} dB");
+    assert!(q > 50.0, "transfer PSNR {q:.1} dB");
+    // The same source as a GLB (base-colour texture, texcoords stored with v down): the same.
+    let glb = da.join("painted.glb");
+    std::fs::write(&glb, surftex::mesh::export::glb_bytes(&a, Some(&std::fs::read(da.join("paint.png")).unwrap())).unwrap()).unwrap();
+    let from_glb = content::texels(&Source::Mesh(glb), &pb).unwrap();
+    let qg = psnr(&from_glb, &want);
+    eprintln!("transfer PSNR from the GLB {qg:.1} dB");
+    assert!(qg > 50.0, "transfer PSNR from the GLB {qg:.1} dB");
     // A wrong transfer (the same texture read at the target's own UVs) is far off.
     let layout = pb.tables();
     let naive: Vec<f32> = layout
