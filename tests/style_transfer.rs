@@ -117,7 +117,7 @@ fn transfer_between_two_triangulations_reproduces_the_texture() {
     let want = painted_texels(&pb);
     let q = psnr(&got, &want);
     // Bilinear reconstruction of a 256² painting (chart borders filled by dilation): measured
-    // 59.9 dB; half a texel of misregistration would cost about 20 dB.
+    // 59.9 dB; half a texel of misregistration would bring it near 40 dB (estimated).
     eprintln!("transfer PSNR {q:.1} dB");
     assert!(q > 50.0, "transfer PSNR {q:.1} dB");
     // The same source as a GLB (base-colour texture, texcoords stored with v down): the same.
