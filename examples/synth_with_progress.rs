@@ -49,6 +49,7 @@ fn main() {
             texels: synth::initial_texels(n, 0),
             adam: Adam::new(n * 3),
             losses: Vec::new(),
+            loss_parts: Vec::new(),
             fingerprint: String::new(), // only checked when resuming from a checkpoint file
         };
         // The reference schedule: lr 0.1, halved after steps 200 and 400.
