@@ -1,5 +1,6 @@
 //! `inspect FILE`: summary of a precompute file or weights; `--verify`, `--export DIR` (.npy),
-//! `--png DIR` (pictures on the UV layout); `--import-to OUT` converts weights.
+//! `--png DIR` (pictures on the UV layout); `--import-to OUT` converts weights; a synth output
+//! directory or a textured GLB: its seam measure (`--dots TABLES`: and its dot measure).
 use clap::Parser;
 use std::path::PathBuf;
 use surftex::weights::{Arch, Preprocessing};
@@ -33,6 +34,10 @@ struct Args {
     /// Licence written into imported weights' metadata.
     #[arg(long)]
     license: Option<String>,
+    /// For a textured output (a synth output directory or a GLB): also measure the dots of its
+    /// texture on this precompute file's texels (the tables the texture was synthesized on).
+    #[arg(long, value_name = "TABLES")]
+    dots: Option<PathBuf>,
 }
 
 fn parse_preprocessing(s: &str) -> Result<Preprocessing, String> {
@@ -59,6 +64,7 @@ fn main() {
         preprocessing: a.preprocessing,
         source: a.source,
         license: a.license,
+        dots: a.dots,
     };
     surftex::cli::run("inspect", move || surftex::inspect::run(&req));
 }

@@ -2,7 +2,7 @@
 //! the surface-CNN tables of an unwrapped mesh, as one file in the cache.
 use clap::Parser;
 use std::path::PathBuf;
-use surftex::precompute::{cli, TangentRule};
+use surftex::precompute::{cli, texels::BorderRule, TangentRule};
 
 #[derive(Parser)]
 #[command(about = "Compute the surface-CNN tables (texels, frames, geodesic taps, pooling groups) of an unwrapped mesh")]
@@ -21,6 +21,10 @@ struct Args {
     /// Cache directory (default $SURFTEX_CACHE, else ./cache).
     #[arg(long)]
     cache_dir: Option<PathBuf>,
+    /// Internal: place border texels by the old clamped rule, without a gutter (format 2's
+    /// placement), for the seam benchmark's before/after.
+    #[arg(long, hide = true)]
+    old_border_rule: bool,
 }
 
 fn parse_rule(s: &str) -> Result<TangentRule, String> {
@@ -35,6 +39,7 @@ fn main() {
         levels: a.levels,
         tangents: a.tangents,
         cache_dir: a.cache_dir,
+        border_rule: if a.old_border_rule { BorderRule::Clamp } else { BorderRule::Continue },
     };
     surftex::cli::run("precompute", move || cli::run(&req));
 }

@@ -22,6 +22,8 @@ pub struct Request {
     pub preprocessing: Option<Preprocessing>,
     pub source: Option<String>,
     pub license: Option<String>,
+    /// For a textured output: the precompute file to measure its dots on.
+    pub dots: Option<PathBuf>,
 }
 
 pub fn run(req: &Request) -> Result<serde_json::Value> {
@@ -35,7 +37,11 @@ pub fn run(req: &Request) -> Result<serde_json::Value> {
         };
         return weights::import_with(&req.file, dst, &opts);
     }
+    if req.file.is_dir() {
+        return textured(req);
+    }
     match sniff(&req.file)? {
+        Kind::Gltf => textured(req),
         Kind::Precompute => precompute::inspect(
             &req.file,
             &InspectOptions { verify: req.verify, export: req.export.clone(), png: req.png.clone() },
@@ -49,7 +55,20 @@ pub fn run(req: &Request) -> Result<serde_json::Value> {
     }
 }
 
+/// A synth output directory or a textured GLB: the seam measure, and with `--dots` the dot
+/// measure of its texture on those tables.
+fn textured(req: &Request) -> Result<serde_json::Value> {
+    let mut j = crate::measure::seam_of_output(&req.file)?;
+    if let Some(tables) = &req.dots {
+        let pre = precompute::Precompute::open(tables)?;
+        let (_, img, _) = crate::measure::load_textured(&req.file)?;
+        j["dots"] = crate::measure::dots::of_texture(&pre, &img)?.json();
+    }
+    Ok(j)
+}
+
 enum Kind {
+    Gltf,
     Precompute,
     Safetensors,
     Unknown,
@@ -61,6 +80,9 @@ fn sniff(path: &Path) -> Result<Kind> {
     let n = read_up_to(&mut f, &mut head).map_err(|e| Error::io(path, e))?;
     if n >= 8 && &head[..8] == precompute::MAGIC {
         return Ok(Kind::Precompute);
+    }
+    if n >= 4 && &head[..4] == b"glTF" {
+        return Ok(Kind::Gltf);
     }
     // safetensors: u64 little-endian header length, then a JSON object.
     if n == 9 && head[8] == b'{' {

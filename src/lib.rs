@@ -26,6 +26,7 @@ pub mod engine;
 pub mod synth;
 pub mod render;
 pub mod inspect;
+pub mod measure;
 pub mod cli;
 
 pub use error::{Error, Result};

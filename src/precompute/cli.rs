@@ -1,6 +1,6 @@
 //! The `precompute` binary's body: resolve the input, key the entry, reuse or compute, write.
 
-use super::{compute, file, input, Params, Precompute, TangentRule, FORMAT_VERSION};
+use super::{compute_with, file, input, texels::BorderRule, Params, Precompute, TangentRule, FORMAT_VERSION};
 use crate::cache::{self, Entry, KeyBuilder};
 use crate::error::{Error, Result};
 use serde_json::json;
@@ -16,6 +16,8 @@ pub struct Request {
     pub levels: usize,
     pub tangents: TangentRule,
     pub cache_dir: Option<PathBuf>,
+    /// Border-texel rule ([`BorderRule::Clamp`] only to measure the old rule; hidden option).
+    pub border_rule: BorderRule,
 }
 
 /// The cache key of a precompute entry: upstream key, every parameter, the format version.
@@ -27,6 +29,14 @@ pub fn key(upstream: &str, params: &Params) -> String {
         .u64("levels", params.levels as u64)
         .str("tangents", params.tangents.name())
         .finish()
+}
+
+/// The key of an entry computed under the old border rule (distinct from every default key).
+fn key_with(upstream: &str, params: &Params, rule: BorderRule) -> String {
+    match rule {
+        BorderRule::Continue => key(upstream, params),
+        BorderRule::Clamp => KeyBuilder::new("precompute", FORMAT_VERSION).str("base", &key(upstream, params)).str("border", "clamp").finish(),
+    }
 }
 
 pub fn run(req: &Request) -> Result<serde_json::Value> {
@@ -41,7 +51,7 @@ pub fn run(req: &Request) -> Result<serde_json::Value> {
     let root = cache::cache_root(req.cache_dir.as_deref());
     let inp = input::resolve(&req.unwrapped, &root)?;
     let params = Params { width: req.resolution, height: req.resolution, levels: req.levels, tangents: req.tangents };
-    let key = key(&inp.upstream_key, &params);
+    let key = key_with(&inp.upstream_key, &params, req.border_rule);
     let entry = Entry::lock(&root, "precompute", &key)?;
     let path = entry.path(FILE_NAME);
     let mut reused = false;
@@ -63,7 +73,7 @@ pub fn run(req: &Request) -> Result<serde_json::Value> {
             params.levels,
             params.tangents.name()
         );
-        let c = compute(&inp.mesh, &params).map_err(|e| match e {
+        let c = compute_with(&inp.mesh, &params, req.border_rule).map_err(|e| match e {
             Error::Internal(m) => Error::input(&inp.obj, m),
             e => e,
         })?;

@@ -10,7 +10,7 @@
 use super::{Computed, LevelStats, Params, TangentRule};
 use crate::error::{Error, Result};
 use crate::mesh::Mesh;
-use crate::tables::{Level, Pooling, SurfaceTables, TAPS};
+use crate::tables::{Level, Pooling, SurfaceTables, CORNERS, TAPS};
 use glam::{DVec2, DVec3};
 use memmap2::Mmap;
 use std::io::Write;
@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 /// First bytes of every precompute file.
 pub const MAGIC: &[u8; 8] = b"SURFTEXP";
 /// Bumped whenever the layout or the meaning of any section changes (it is part of the key).
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 pub const HEADER_BYTES: usize = 256;
 pub const ENTRY_BYTES: usize = 96;
 pub const ALIGN: usize = 64;
@@ -211,6 +211,11 @@ pub fn meta_json(key: &str, upstream: &str, params: &Params, c: &Computed) -> se
         "deeper_samples": super::deeper::SAMPLES,
         "stats_fields": LevelStats::FIELDS,
         "stats": c.stats.iter().map(|s| s.to_array()).collect::<Vec<_>>(),
+        "border_rule": match c.border_rule { super::texels::BorderRule::Continue => "continue", super::texels::BorderRule::Clamp => "clamp" },
+        "border_texels": c.border.border,
+        "border_stopped": c.border.stopped,
+        "gutter_rings": super::gutter::RINGS,
+        "gutter_pixels": c.gutter.pixel.len(),
     })
 }
 
@@ -235,6 +240,10 @@ fn sections<'a>(key: &str, upstream: &str, params: &Params, c: &'a Computed) -> 
     v.push(owned("texel_position", &[n, 3], c.texel_position.iter().flat_map(|p| p.to_array()).collect::<Vec<f64>>()));
     v.push(owned("texel_frame", &[n, 3, 3], c.texel_frame.iter().flat_map(|f| f.iter().flat_map(|r| r.to_array().map(|x| x as f32))).collect::<Vec<f32>>()));
     v.push(borrowed("level0_landing", &[n, TAPS - 1, 3], bytemuck::cast_slice::<[f32; 3], f32>(&c.level0_landing)));
+    let g = c.gutter.pixel.len();
+    v.push(borrowed("gutter_pixel", &[g, 2], bytemuck::cast_slice::<[u32; 2], u32>(&c.gutter.pixel)));
+    v.push(borrowed("gutter_tap_index", &[g, CORNERS], bytemuck::cast_slice::<[u32; CORNERS], u32>(&c.gutter.index)));
+    v.push(borrowed("gutter_tap_weight", &[g, CORNERS], bytemuck::cast_slice::<[f32; CORNERS], f32>(&c.gutter.weight)));
     for (i, lv) in t.levels.iter().enumerate() {
         let shape = [lv.count, TAPS, lv.corners];
         v.push(borrowed(format!("level{i}_tap_index"), &shape, &lv.tap_index));

@@ -2,13 +2,15 @@
 //! content-addressed file.
 //!
 //! The stages, each in its module:
-//! 1. [`texels`]: rasterize the UV layout (coverage rule there), texel size s (median rule);
+//! 1. [`texels`]: rasterize the UV layout (coverage rule there), texel size s (median rule),
+//!    border texels continued past their chart's border;
 //! 2. [`frames`]: tangent frames per texel (paper | vertex);
 //! 3. [`trace`] + [`taps`]: level-0 geodesic walks and bilinear taps, failure replacement;
 //! 4. [`graph`]: the texel graph per level;
 //! 5. [`pooling`]: voxel × connected-component groups and their representatives;
 //! 6. [`deeper`]: nearest taps of deeper levels with overshoot correction;
 //! 7. backward tables by [`crate::tables::transpose`];
+//! 8. [`gutter`]: where the surface continues under the unused pixels around each chart;
 //!
 //! then [`file`] writes it all and maps it back, and [`inspect`](mod@inspect) reads it for humans.
 
@@ -17,6 +19,7 @@ pub mod deeper;
 pub mod file;
 pub mod frames;
 pub mod graph;
+pub mod gutter;
 pub mod inspect;
 pub mod input;
 pub mod pooling;
@@ -136,6 +139,11 @@ pub struct Computed {
     /// Per level, the level-0 texel representing each item (identity at level 0).
     pub representative: Vec<Vec<u32>>,
     pub stats: Vec<LevelStats>,
+    /// How border texels were placed, and how many there were.
+    pub border_rule: texels::BorderRule,
+    pub border: texels::BorderStats,
+    /// The gutter around the charts (empty under [`texels::BorderRule::Clamp`]).
+    pub gutter: gutter::Gutter,
     /// Wall time of each phase (name, seconds), for the log and the benchmark.
     pub timings: Vec<(String, f64)>,
 }
@@ -151,6 +159,12 @@ impl Clock {
 
 /// Compute every table for `mesh` (which must have UVs) in memory.
 pub fn compute(mesh: &Mesh, params: &Params) -> Result<Computed> {
+    compute_with(mesh, params, texels::BorderRule::Continue)
+}
+
+/// [`compute`] with a chosen border-texel rule ([`texels::BorderRule::Clamp`] reproduces format
+/// version 2's placement, without a gutter: for measuring the old rule beside the new one).
+pub fn compute_with(mesh: &Mesh, params: &Params, border_rule: texels::BorderRule) -> Result<Computed> {
     let (w, h) = (params.width, params.height);
     if !mesh.has_uvs() {
         return Err(Error::Internal("precompute needs a mesh with UVs".into()));
@@ -171,10 +185,16 @@ pub fn compute(mesh: &Mesh, params: &Params) -> Result<Computed> {
     let s = texels::texel_size(mesh, w, h)
         .ok_or_else(|| Error::Internal("no triangle has both a world and a UV area".into()))?;
     clock.lap("topology");
-    let tex = texels::rasterize(mesh, w, h)?;
+    let mut tex = texels::rasterize(mesh, w, h)?;
     clock.lap("rasterize");
+    let border = match border_rule {
+        texels::BorderRule::Continue => texels::continue_border(&surf, mesh, &mut tex, w, h),
+        texels::BorderRule::Clamp => texels::BorderStats { border: tex.border.len() as u64, stopped: tex.border.len() as u64 },
+    };
+    clock.lap("border");
     let n = tex.pixel.len();
-    let texel_chart: Vec<u32> = tex.point.iter().map(|p| face_chart[p.face as usize]).collect();
+    // A texel belongs to its home face's chart, wherever a border texel's point lies.
+    let texel_chart: Vec<u32> = tex.home.iter().map(|&f| face_chart[f as usize]).collect();
     let texel_position: Vec<DVec3> = tex.point.par_iter().map(|&p| surf.position(p)).collect();
     let texel_frame = frames::frames(mesh, &surf, &tex.point, params.tangents);
     clock.lap("frames");
@@ -283,6 +303,11 @@ pub fn compute(mesh: &Mesh, params: &Params) -> Result<Computed> {
         clock.lap(format!("level{} taps", l + 1));
     }
 
+    let gutter = match border_rule {
+        texels::BorderRule::Continue => gutter::gutter(&surf, mesh, &look, w, h),
+        texels::BorderRule::Clamp => gutter::Gutter::default(),
+    };
+    clock.lap("gutter");
     let tables = SurfaceTablesOwned { width: w, height: h, texel_pixel: tex.pixel, levels, poolings };
     Ok(Computed {
         tables,
@@ -296,6 +321,9 @@ pub fn compute(mesh: &Mesh, params: &Params) -> Result<Computed> {
         graphs,
         representative,
         stats,
+        border_rule,
+        border,
+        gutter,
         timings: clock.1,
     })
 }

@@ -10,12 +10,20 @@
 //! pixel-aligned layout that would add a ring of texels outside every chart).
 //!
 //! **Surface point of a texel.** The triangle containing the texel centre (lowest index on
-//! ties); if none does, the closest point to the centre of the nearest overlapping triangle,
-//! nudged inside (barycentrics clamped to ≥ 1e-6 and renormalized) so that walks start strictly
-//! inside a face.
+//! ties). If none does (a *border texel*), the chart's parameterization is continued past its
+//! border ([`continue_past`]): from the closest point of the nearest overlapping triangle (its
+//! *home* face; barycentrics nudged to ≥ 1e-6 so the walk starts strictly inside), the surface is
+//! walked straight (the exact [`trace`](super::trace) walk, unfolded across edges) along the
+//! remaining pixel offset (centre − closest point) mapped to 3D through the home face's
+//! pixel→world map, so direction and length follow that face's Jacobian. The walk crosses the
+//! chart's border edge, which is a UV seam, into the neighbouring chart, and the texel's point
+//! is where it ends. Where the walk cannot go on (a mesh boundary or non-manifold edge in the
+//! way, or a degenerate face) the texel keeps the nudged closest point (the old rule; counted as
+//! `border_stopped`): there is no surface past a boundary to continue onto.
+//! The texel's chart (for tap lookups) stays its home face's chart.
 
 use crate::mesh::disjoint::DisjointSets;
-use super::trace::{clamp_bary, SurfacePoint};
+use super::trace::{clamp_bary, Surface, SurfacePoint};
 use crate::error::{Error, Result};
 use crate::mesh::{EdgeLink, Mesh};
 use glam::DVec2;
@@ -28,6 +36,83 @@ pub struct Texels {
     pub point: Vec<SurfacePoint>,
     /// Texel index at each pixel (row-major, `u32::MAX` where unused).
     pub at_pixel: Vec<u32>,
+    /// Home face of each texel: the triangle its centre lies in, or the nearest overlapping one
+    /// (for a border texel `point` may lie in another chart; the texel belongs to this face's).
+    pub home: Vec<u32>,
+    /// Border texels (centre outside every triangle): (texel, pixel offset from the home face's
+    /// closest point to the centre), ascending by texel.
+    pub border: Vec<(u32, DVec2)>,
+}
+
+/// How the surface point of a border texel is chosen.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BorderRule {
+    /// Continue the chart's parameterization geodesically past the border (the default).
+    Continue,
+    /// The nudged closest point of the home face (format version 2 and earlier; kept so the
+    /// seam benchmark can measure the old rule beside the new one).
+    Clamp,
+}
+
+/// Border-texel figures of one rasterization.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct BorderStats {
+    /// Texels whose centre lies outside every triangle.
+    pub border: u64,
+    /// Of those, the ones whose continuation walk stopped (they keep the closest point).
+    pub stopped: u64,
+}
+
+/// The point reached by continuing face `f`'s parameterization from `start` (a point of `f`)
+/// along the pixel-space offset `off`: the offset is mapped to a world vector through `f`'s
+/// pixel→world affine map and walked straight on the surface. `None` when `f` has no UV or
+/// world area or the walk stops early (boundary, non-manifold edge, degenerate face).
+pub fn continue_past(
+    surf: &Surface,
+    mesh: &Mesh,
+    f: usize,
+    start: SurfacePoint,
+    off: DVec2,
+    w: u32,
+    h: u32,
+    scratch: &mut Vec<SurfacePoint>,
+) -> Option<SurfacePoint> {
+    let t = pixel_corners(mesh, f, w, h);
+    let (e1, e2) = (t[1] - t[0], t[2] - t[0]);
+    let d = e1.perp_dot(e2);
+    if d == 0.0 || !d.is_finite() {
+        return None;
+    }
+    // off = a·e1 + b·e2 in pixel space ↦ a·(p1 − p0) + b·(p2 − p0) in the world.
+    let (a, b) = (off.perp_dot(e2) / d, e1.perp_dot(off) / d);
+    let p = mesh.corners(f);
+    let world = (p[1] - p[0]) * a + (p[2] - p[0]) * b;
+    let len = world.length();
+    if !(len > 0.0) || !len.is_finite() {
+        return None;
+    }
+    surf.walk(start, world / len, len, 1, scratch).ok().map(|_| scratch[0])
+}
+
+/// Give every border texel its continued point (rule [`BorderRule::Continue`]); texels whose
+/// walk stops keep their nudged closest point.
+pub fn continue_border(surf: &Surface, mesh: &Mesh, tex: &mut Texels, w: u32, h: u32) -> BorderStats {
+    let moved: Vec<Option<SurfacePoint>> = tex
+        .border
+        .par_iter()
+        .map_init(Vec::new, |scratch, &(t, off)| {
+            let home = tex.home[t as usize] as usize;
+            continue_past(surf, mesh, home, tex.point[t as usize], off, w, h, scratch)
+        })
+        .collect();
+    let mut st = BorderStats { border: tex.border.len() as u64, stopped: 0 };
+    for (&(t, _), m) in tex.border.iter().zip(moved) {
+        match m {
+            Some(p) => tex.point[t as usize] = p,
+            None => st.stopped += 1,
+        }
+    }
+    st
 }
 
 /// How far a texel's surface point is nudged inside its triangle (barycentric floor).
@@ -127,7 +212,7 @@ pub fn bary2(t: &[DVec2; 3], p: DVec2) -> Option<[f64; 3]> {
 }
 
 /// Closest point of triangle `t` to `p`: (squared distance, barycentrics).
-fn closest(t: &[DVec2; 3], p: DVec2) -> (f64, [f64; 3]) {
+pub fn closest(t: &[DVec2; 3], p: DVec2) -> (f64, [f64; 3]) {
     let mut best = (f64::INFINITY, [1.0, 0.0, 0.0]);
     for e in 0..3 {
         let (i, j) = (e, (e + 1) % 3);
@@ -177,7 +262,7 @@ pub fn rasterize(mesh: &Mesh, w: u32, h: u32) -> Result<Texels> {
             }
         }
     }
-    let per_band: Vec<Vec<([u32; 2], SurfacePoint)>> = band_faces
+    let per_band: Vec<Vec<([u32; 2], SurfacePoint, u32, DVec2)>> = band_faces
         .par_iter()
         .enumerate()
         .map(|(b, faces)| {
@@ -211,7 +296,15 @@ pub fn rasterize(mesh: &Mesh, w: u32, h: u32) -> Result<Texels> {
                 .map(|(i, s)| {
                     let (x, y) = ((i % w as usize) as u32, r0 + (i / w as usize) as u32);
                     let bary = if s.0 == 0.0 { clamp_bary(s.2) } else { nudge(s.2) };
-                    ([x, y], SurfacePoint { face: s.1, bary })
+                    // Offset of the centre from the closest point (zero inside the face).
+                    let off = if s.0 == 0.0 {
+                        DVec2::ZERO
+                    } else {
+                        let t = &tris[s.1 as usize].unwrap().0;
+                        let q = t[0] * s.2[0] + t[1] * s.2[1] + t[2] * s.2[2];
+                        DVec2::new(x as f64 + 0.5, y as f64 + 0.5) - q
+                    };
+                    ([x, y], SurfacePoint { face: s.1, bary }, s.1, off)
                 })
                 .collect()
         })
@@ -223,17 +316,28 @@ pub fn rasterize(mesh: &Mesh, w: u32, h: u32) -> Result<Texels> {
     if n > u32::MAX as usize / 64 {
         return Err(Error::Internal(format!("too many texels ({n})")));
     }
-    let mut t = Texels { pixel: Vec::with_capacity(n), point: Vec::with_capacity(n), at_pixel: vec![u32::MAX; w as usize * h as usize] };
+    let mut t = Texels {
+        pixel: Vec::with_capacity(n),
+        point: Vec::with_capacity(n),
+        at_pixel: vec![u32::MAX; w as usize * h as usize],
+        home: Vec::with_capacity(n),
+        border: Vec::new(),
+    };
     for band in per_band {
-        for (p, sp) in band {
-            t.at_pixel[p[1] as usize * w as usize + p[0] as usize] = t.pixel.len() as u32;
+        for (p, sp, home, off) in band {
+            let i = t.pixel.len() as u32;
+            t.at_pixel[p[1] as usize * w as usize + p[0] as usize] = i;
+            if off != DVec2::ZERO {
+                t.border.push((i, off));
+            }
             t.pixel.push(p);
             t.point.push(sp);
+            t.home.push(home);
         }
     }
     Ok(t)
 }
 
-fn nudge(b: [f64; 3]) -> [f64; 3] {
+pub fn nudge(b: [f64; 3]) -> [f64; 3] {
     clamp_bary(b.map(|v| v.max(NUDGE)))
 }

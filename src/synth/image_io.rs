@@ -54,6 +54,11 @@ pub fn dilated_texture(tables: &SurfaceTables, texels: &[f32]) -> Rgb {
         data[i * 3..i * 3 + 3].copy_from_slice(&texels[t * 3..t * 3 + 3]);
         filled[i] = true;
     }
+    dilate(w, h, data, filled)
+}
+
+/// Fill every pixel that is not `filled` by dilation (the rule of [`dilated_texture`]).
+pub fn dilate(w: usize, h: usize, mut data: Vec<f32>, mut filled: Vec<bool>) -> Rgb {
     let neighbours = |i: usize| {
         let (x, y) = ((i % w) as isize, (i / w) as isize);
         (-1..=1isize)

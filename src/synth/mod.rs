@@ -14,6 +14,7 @@
 pub mod adam;
 pub mod checkpoint;
 pub mod cli;
+pub mod gutter_fill;
 pub mod image_io;
 pub mod plot;
 
@@ -88,6 +89,9 @@ pub struct Outcome {
     pub seconds: f64,
     pub seconds_per_step: f64,
     pub losses: Vec<f64>,
+    /// The seam measure of the written texture (`crate::measure::seam`); NaN where the mesh
+    /// has no seam or no interior edge.
+    pub seam_ratio: f64,
 }
 
 impl Outcome {
@@ -105,6 +109,7 @@ impl Outcome {
             "steps_run": self.steps_run,
             "seconds": self.seconds,
             "seconds_per_step": self.seconds_per_step,
+            "seam_ratio": if self.seam_ratio.is_finite() { serde_json::json!(self.seam_ratio) } else { serde_json::Value::Null },
         })
     }
 }
@@ -255,7 +260,7 @@ pub fn run(opts: &Options) -> Result<Outcome> {
     let initial_loss = state.losses.first().copied().unwrap_or(final_loss);
 
     // Outputs.
-    let img = image_io::dilated_texture(&tables, &state.texels);
+    let img = gutter_fill::texture(&pre, &state.texels)?;
     let png = image_io::png_bytes(&img)?;
     let texture = atomic::write_bytes(opts.out.join("texture.png"), &png)?;
     let exr = if opts.exr { Some(atomic::write_bytes(opts.out.join("texture.exr"), &image_io::exr_bytes(&img)?)?) } else { None };
@@ -270,7 +275,9 @@ pub fn run(opts: &Options) -> Result<Outcome> {
     let mut curve = state.losses.clone();
     curve.push(final_loss);
     let loss_png = atomic::write_bytes(opts.out.join("loss.png"), &plot::loss_png(&curve)?)?;
-    let glb = crate::mesh::export::write_glb(&opts.out.join("mesh.glb"), &pre.mesh(), Some(&png))?;
+    let mesh = pre.mesh();
+    let seam_ratio = crate::measure::seam::measure(&mesh, &mesh.topology().links, &crate::measure::seam::quantized(&img)).ratio;
+    let glb = crate::mesh::export::write_glb(&opts.out.join("mesh.glb"), &mesh, Some(&png))?;
     let checkpoint = atomic::write_bytes(&ckpt_path, &state.to_bytes()?)?;
     Ok(Outcome {
         texture,
@@ -286,6 +293,7 @@ pub fn run(opts: &Options) -> Result<Outcome> {
         seconds: start.elapsed().as_secs_f64(),
         seconds_per_step: if steps_run > 0 { loop_seconds / steps_run as f64 } else { 0.0 },
         losses: state.losses,
+        seam_ratio,
     })
 }
 

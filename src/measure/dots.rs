@@ -1,0 +1,181 @@
+//! The dot measure: synthesize with an exemplar of round dots, then measure the dots *on the
+//! surface*, through the texel positions and the level-0 texel graph (which joins texels across
+//! UV seams, so a dot cut by a seam is one dot).
+//!
+//! 1. Each texel's luminance (Rec. 709 weights of its RGB) is thresholded by Otsu's rule over a
+//!    256-bin histogram; the dots are the smaller of the two classes.
+//! 2. Dots are the connected components of dot texels in the texel graph with at least
+//!    [`MIN_TEXELS`] texels (smaller specks are noise, not dots).
+//! 3. Per dot, the covariance of its texels' world positions; with eigenvalues λ1 ≥ λ2 ≥ λ3 the
+//!    *aspect ratio* is √(λ1/λ2) (1 for a round dot, whatever the curvature, as long as the dot
+//!    is small against it) and the *radius* 2·(λ1·λ2)^¼ (exact for a uniform disc, whose
+//!    variance is r²/4 along every axis), in texel sizes s. Border texels stand for points across
+//!    the seam that the other chart's texels also cover; the covariance is insensitive to such
+//!    duplicates, a texel count would not be.
+//! 4. The figures: median aspect ratio, and the spread of the radii as their coefficient of
+//!    variation (standard deviation / mean). A surface chain that stretches or shrinks the
+//!    texture shows up as aspect ratios above the flat grid's and a wider radius spread.
+
+use glam::DVec3;
+
+/// Smallest component counted as a dot.
+pub const MIN_TEXELS: usize = 6;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DotMeasure {
+    pub dots: usize,
+    pub median_aspect: f64,
+    /// Mean radius in texel sizes.
+    pub mean_radius: f64,
+    /// Standard deviation of the radii / their mean.
+    pub radius_cv: f64,
+    /// The luminance threshold, and whether the dots are the dark class.
+    pub threshold: f64,
+    pub dark_dots: bool,
+}
+
+impl DotMeasure {
+    pub fn json(&self) -> serde_json::Value {
+        let num = |v: f64| if v.is_finite() { serde_json::json!(v) } else { serde_json::Value::Null };
+        serde_json::json!({
+            "dots": self.dots,
+            "median_aspect": num(self.median_aspect),
+            "mean_radius_texels": num(self.mean_radius),
+            "radius_cv": num(self.radius_cv),
+            "threshold": self.threshold,
+            "dark_dots": self.dark_dots,
+        })
+    }
+}
+
+/// Otsu's threshold of values in [0, 1] (256 bins): the bin edge maximizing the between-class
+/// variance.
+pub fn otsu(values: &[f64]) -> f64 {
+    let mut hist = [0u64; 256];
+    for &v in values {
+        hist[((v.clamp(0.0, 1.0) * 255.0).round()) as usize] += 1;
+    }
+    let total = values.len() as f64;
+    let sum: f64 = hist.iter().enumerate().map(|(i, &c)| i as f64 * c as f64).sum();
+    let (mut w0, mut s0, mut best, mut at) = (0.0, 0.0, -1.0, 0usize);
+    for (i, &c) in hist.iter().enumerate() {
+        w0 += c as f64;
+        s0 += i as f64 * c as f64;
+        let w1 = total - w0;
+        if w0 == 0.0 || w1 == 0.0 {
+            continue;
+        }
+        let (m0, m1) = (s0 / w0, (sum - s0) / w1);
+        let between = w0 * w1 * (m0 - m1) * (m0 - m1);
+        if between > best {
+            best = between;
+            at = i;
+        }
+    }
+    (at as f64 + 0.5) / 255.0
+}
+
+/// Eigenvalues of a symmetric 3×3 matrix, descending (the closed trigonometric form; one 3×3
+/// per dot does not earn a linear-algebra dependency).
+fn eigen3(a: [[f64; 3]; 3]) -> [f64; 3] {
+    let p1 = a[0][1].powi(2) + a[0][2].powi(2) + a[1][2].powi(2);
+    let mut e = if p1 == 0.0 {
+        [a[0][0], a[1][1], a[2][2]]
+    } else {
+        let q = (a[0][0] + a[1][1] + a[2][2]) / 3.0;
+        let p2 = (a[0][0] - q).powi(2) + (a[1][1] - q).powi(2) + (a[2][2] - q).powi(2) + 2.0 * p1;
+        let p = (p2 / 6.0).sqrt();
+        let b = |i: usize, j: usize| (a[i][j] - if i == j { q } else { 0.0 }) / p;
+        let det = b(0, 0) * (b(1, 1) * b(2, 2) - b(1, 2) * b(2, 1)) - b(0, 1) * (b(1, 0) * b(2, 2) - b(1, 2) * b(2, 0))
+            + b(0, 2) * (b(1, 0) * b(2, 1) - b(1, 1) * b(2, 0));
+        let phi = (det / 2.0).clamp(-1.0, 1.0).acos() / 3.0;
+        let e1 = q + 2.0 * p * phi.cos();
+        let e3 = q + 2.0 * p * (phi + 2.0 * std::f64::consts::PI / 3.0).cos();
+        [e1, 3.0 * q - e1 - e3, e3]
+    };
+    e.sort_by(|x, y| y.total_cmp(x));
+    e
+}
+
+/// The dot measure of per-texel colours (`texels × 3`, in [0, 1]) on texels at `positions`,
+/// adjacent by the CSR graph (`offsets`, `neighbours`), with texel size `s`.
+pub fn measure(positions: &[DVec3], offsets: &[u32], neighbours: &[u32], colours: &[f32], s: f64) -> DotMeasure {
+    let n = positions.len();
+    let lum: Vec<f64> = (0..n)
+        .map(|t| 0.2126 * colours[3 * t] as f64 + 0.7152 * colours[3 * t + 1] as f64 + 0.0722 * colours[3 * t + 2] as f64)
+        .collect();
+    let threshold = otsu(&lum);
+    let dark_count = lum.iter().filter(|&&l| l < threshold).count();
+    let dark_dots = dark_count * 2 <= n;
+    let is_dot = |t: usize| (lum[t] < threshold) == dark_dots;
+    let mut seen = vec![false; n];
+    let (mut aspects, mut radii) = (Vec::new(), Vec::new());
+    let mut stack = Vec::new();
+    for start in 0..n {
+        if seen[start] || !is_dot(start) {
+            continue;
+        }
+        seen[start] = true;
+        stack.push(start);
+        let mut members = Vec::new();
+        while let Some(t) = stack.pop() {
+            members.push(t);
+            for &j in &neighbours[offsets[t] as usize..offsets[t + 1] as usize] {
+                let j = j as usize;
+                if !seen[j] && is_dot(j) {
+                    seen[j] = true;
+                    stack.push(j);
+                }
+            }
+        }
+        if members.len() < MIN_TEXELS {
+            continue;
+        }
+        let mean: DVec3 = members.iter().map(|&t| positions[t]).sum::<DVec3>() / members.len() as f64;
+        let mut c = [[0.0; 3]; 3];
+        for &t in &members {
+            let d = (positions[t] - mean).to_array();
+            for i in 0..3 {
+                for j in 0..3 {
+                    c[i][j] += d[i] * d[j] / members.len() as f64;
+                }
+            }
+        }
+        let e = eigen3(c);
+        if !(e[1] > 0.0) {
+            continue;
+        }
+        aspects.push((e[0] / e[1]).sqrt());
+        radii.push(2.0 * (e[0] * e[1]).sqrt().sqrt() / s);
+    }
+    aspects.sort_by(f64::total_cmp);
+    let median_aspect = if aspects.is_empty() { f64::NAN } else { aspects[aspects.len() / 2] };
+    let k = radii.len() as f64;
+    let mean_radius = radii.iter().sum::<f64>() / k;
+    let sd = (radii.iter().map(|r| (r - mean_radius).powi(2)).sum::<f64>() / k).sqrt();
+    DotMeasure { dots: radii.len(), median_aspect, mean_radius, radius_cv: sd / mean_radius, threshold, dark_dots }
+}
+
+/// The dot measure of a texture (`img`, the W×H written texture) on a precompute file's texels.
+pub fn of_texture(pre: &crate::precompute::Precompute, img: &crate::synth::image_io::Rgb) -> crate::error::Result<DotMeasure> {
+    use crate::error::Error;
+    let t = pre.tables();
+    if img.width != t.width as usize || img.height != t.height as usize {
+        return Err(Error::input(pre.path(), format!("tables are {}x{}, the texture {}x{}", t.width, t.height, img.width, img.height)));
+    }
+    let pos: Vec<DVec3> = pre.get::<f64>("texel_position")?.chunks_exact(3).map(|c| DVec3::new(c[0], c[1], c[2])).collect();
+    let (off, nb) = (pre.get::<u32>("level0_graph_offsets")?, pre.get::<u32>("level0_graph_neighbours")?);
+    let s = pre.get::<f64>("texel_size")?.first().copied().unwrap_or(1.0);
+    let colours: Vec<f32> = t
+        .texel_pixel
+        .iter()
+        .flat_map(|p| {
+            let i = (p[1] as usize * img.width + p[0] as usize) * 3;
+            [img.data[i], img.data[i + 1], img.data[i + 2]]
+        })
+        .collect();
+    if pos.len() != t.texel_pixel.len() || off.len() != pos.len() + 1 || nb.iter().any(|&j| j as usize >= pos.len()) {
+        return Err(Error::input(pre.path(), "texel sections are inconsistent"));
+    }
+    Ok(measure(&pos, off, nb, &colours, s))
+}

@@ -1,0 +1,166 @@
+//! The seam measure: how much larger the colour step across UV seams is than the step between
+//! equally distant spots inside a chart (1.0: seamless).
+//!
+//! For every manifold mesh edge (faces f and g across it, in the welded topology), spots are
+//! placed along the edge at the centres of ⌈L⌉ equal pieces, L the longer of the edge's two
+//! pixel-space lengths (one spot for an edge under a texel). At each spot, the texture is
+//! sampled bilinearly (pixel centres at (x+½, y+½), clamped to the image) at **0.75 texel** from
+//! the edge on each side: into f along f's UV inward normal of the edge, and into g along g's.
+//! The step of a spot is the Euclidean RGB distance of the two samples (values in [0, 1]).
+//! An edge is a *seam* when its two faces disagree on the UV of either end (the rule that
+//! separates charts in precompute), else *interior*; both kinds give pairs of samples 1.5
+//! texels apart on the surface, so the texture's own variation is the same for both.
+//!
+//! `seam_ratio` = mean step over seam spots / mean step over interior spots. Edges with a
+//! zero-length or non-finite UV side, or a face with no UV area, are skipped.
+
+use crate::mesh::{EdgeLink, Mesh};
+use crate::synth::image_io::Rgb;
+use glam::DVec2;
+
+/// Distance of each sample from the edge, in texels.
+pub const OFFSET: f64 = 0.75;
+
+/// The figures of one texture on one mesh.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SeamMeasure {
+    /// Mean seam step / mean interior step; NaN when either kind has no spot or the interior
+    /// step is 0.
+    pub ratio: f64,
+    pub seam_step: f64,
+    pub interior_step: f64,
+    pub seam_edges: usize,
+    pub seam_spots: usize,
+    pub interior_spots: usize,
+}
+
+impl SeamMeasure {
+    pub fn json(&self) -> serde_json::Value {
+        let num = |v: f64| if v.is_finite() { serde_json::json!(v) } else { serde_json::Value::Null };
+        serde_json::json!({
+            "seam_ratio": num(self.ratio),
+            "seam_step": num(self.seam_step),
+            "interior_step": num(self.interior_step),
+            "seam_edges": self.seam_edges,
+            "seam_spots": self.seam_spots,
+            "interior_spots": self.interior_spots,
+        })
+    }
+}
+
+/// Bilinear sample of `img` at pixel-space point `p` (clamp to edge).
+pub fn bilinear(img: &Rgb, p: DVec2) -> [f64; 3] {
+    let (w, h) = (img.width as isize, img.height as isize);
+    let (x, y) = (p.x - 0.5, p.y - 0.5);
+    let (x0, y0) = (x.floor(), y.floor());
+    let (fx, fy) = (x - x0, y - y0);
+    let at = |xi: isize, yi: isize| {
+        let (xc, yc) = (xi.clamp(0, w - 1) as usize, yi.clamp(0, h - 1) as usize);
+        let i = (yc * img.width + xc) * 3;
+        [img.data[i] as f64, img.data[i + 1] as f64, img.data[i + 2] as f64]
+    };
+    let (xi, yi) = (x0 as isize, y0 as isize);
+    let (a, b, c, d) = (at(xi, yi), at(xi + 1, yi), at(xi, yi + 1), at(xi + 1, yi + 1));
+    let mut out = [0.0; 3];
+    for k in 0..3 {
+        out[k] = (a[k] * (1.0 - fx) + b[k] * fx) * (1.0 - fy) + (c[k] * (1.0 - fx) + d[k] * fx) * fy;
+    }
+    out
+}
+
+fn pixel(mesh: &Mesh, uv_index: u32, w: f64, h: f64) -> DVec2 {
+    let t = mesh.uvs[uv_index as usize];
+    DVec2::new(t.x * w, (1.0 - t.y) * h)
+}
+
+/// The seam measure of `img` (the texture at the mesh's UV layout) on `mesh` (welded: faces
+/// share vertices across seams, with per-corner UVs), whose topology is `links`.
+pub fn measure(mesh: &Mesh, links: &[[EdgeLink; 3]], img: &Rgb) -> SeamMeasure {
+    let (w, h) = (img.width as f64, img.height as f64);
+    let (mut seam, mut inner) = ((0.0f64, 0usize), (0.0f64, 0usize));
+    let mut seam_edges = 0;
+    for f in 0..mesh.triangles.len() {
+        for e in 0..3 {
+            let Some((g, ge)) = links[f][e].across() else { continue };
+            let g = g as usize;
+            if g <= f {
+                continue;
+            }
+            let (ge, tf, tg) = (ge as usize, mesh.triangles[f], mesh.triangles[g]);
+            let (fi, fj) = (e, (e + 1) % 3);
+            let (gi, gj) = if tg[ge] == tf[fi] { (ge, (ge + 1) % 3) } else { ((ge + 1) % 3, ge) };
+            let (uf, ug) = (mesh.uv_triangles[f], mesh.uv_triangles[g]);
+            let same = |a: u32, b: u32| a == b || mesh.uvs[a as usize] == mesh.uvs[b as usize];
+            let is_seam = !(same(uf[fi], ug[gi]) && same(uf[fj], ug[gj]));
+            // Each side: edge ends and the third corner, in pixel space.
+            let side = |uvt: [u32; 3], i: usize, j: usize| {
+                let (a, b, c) = (pixel(mesh, uvt[i], w, h), pixel(mesh, uvt[j], w, h), pixel(mesh, uvt[3 - i - j], w, h));
+                let d = b - a;
+                let len = d.length();
+                if !(len > 0.0 && len.is_finite()) || (b - a).perp_dot(c - a) == 0.0 {
+                    return None;
+                }
+                let mut nrm = d.perp() / len;
+                if nrm.dot(c - a) < 0.0 {
+                    nrm = -nrm;
+                }
+                Some((a, d, len, nrm))
+            };
+            let (Some(sf), Some(sg)) = (side(uf, fi, fj), side(ug, gi, gj)) else { continue };
+            let spots = sf.2.max(sg.2).ceil().max(1.0) as usize;
+            let acc = if is_seam { &mut seam } else { &mut inner };
+            for k in 0..spots {
+                let t = (k as f64 + 0.5) / spots as f64;
+                let pf = sf.0 + sf.1 * t + sf.3 * OFFSET;
+                let pg = sg.0 + sg.1 * t + sg.3 * OFFSET;
+                let (cf, cg) = (bilinear(img, pf), bilinear(img, pg));
+                let step = ((cf[0] - cg[0]).powi(2) + (cf[1] - cg[1]).powi(2) + (cf[2] - cg[2]).powi(2)).sqrt();
+                acc.0 += step;
+                acc.1 += 1;
+            }
+            if is_seam {
+                seam_edges += 1;
+            }
+        }
+    }
+    let mean = |a: (f64, usize)| if a.1 > 0 { a.0 / a.1 as f64 } else { f64::NAN };
+    let (ms, mi) = (mean(seam), mean(inner));
+    SeamMeasure {
+        ratio: if mi > 0.0 { ms / mi } else { f64::NAN },
+        seam_step: ms,
+        interior_step: mi,
+        seam_edges,
+        seam_spots: seam.1,
+        interior_spots: inner.1,
+    }
+}
+
+/// A texture as its 8-bit PNG stores it (what viewers and `inspect` read back).
+pub fn quantized(img: &Rgb) -> Rgb {
+    Rgb { width: img.width, height: img.height, data: img.data.iter().map(|v| (v.clamp(0.0, 1.0) * 255.0).round() / 255.0).collect() }
+}
+
+/// The next mip level of a texture: 2×2 box averages (an odd last row or column averages what
+/// it has), as viewers build mips. The seam measure on it ([`measure`] works at any texture
+/// size, UVs map to its pixels) checks what the gutter shows at the first mip level.
+pub fn mip(img: &Rgb) -> Rgb {
+    let (w, h) = (img.width.div_ceil(2).max(1), img.height.div_ceil(2).max(1));
+    let mut data = vec![0.0f32; w * h * 3];
+    for y in 0..h {
+        for x in 0..w {
+            let mut k = 0.0;
+            for (sx, sy) in [(2 * x, 2 * y), (2 * x + 1, 2 * y), (2 * x, 2 * y + 1), (2 * x + 1, 2 * y + 1)] {
+                if sx < img.width && sy < img.height {
+                    for c in 0..3 {
+                        data[(y * w + x) * 3 + c] += img.data[(sy * img.width + sx) * 3 + c];
+                    }
+                    k += 1.0;
+                }
+            }
+            for c in 0..3 {
+                data[(y * w + x) * 3 + c] /= k;
+            }
+        }
+    }
+    Rgb { width: w, height: h, data }
+}
