@@ -1,0 +1,179 @@
+//! `make bench-seams` (issue 11), one run, every figure beside its baseline:
+//!
+//! 1. **Seam ratio** (`surftex::measure::seam`, docs/measures.md) on meshes with many charts at
+//!    `SEAMS_RES`² (default 256): synthesis with the old border rule (clamped border texels, no
+//!    gutter: `BorderRule::Clamp`, format 2's placement) and with the new one (continued border
+//!    texels + gutter), same exemplar, seed and steps; beside them the ratio of a 2D texture of
+//!    the same exemplar laid straight on the same atlas (tiled at one exemplar pixel per texel,
+//!    the scale synthesis reproduces). Level 0 and mip level 1.
+//! 2. **Dot measure** (`surftex::measure::dots`) of the dots exemplar synthesized on a closed
+//!    curved mesh (spot) and on a flat isometric grid (a unit square, UV = xy) through the same
+//!    chain: median aspect ratio and radius spread.
+//! 3. **Precompute time** on bunny at `PRECOMPUTE_RES`² (default 1024, 6 levels): the old rule
+//!    and the new one, alternating, best of `PRECOMPUTE_REPS` (default 2) each, as a ratio.
+//!
+//! Environment: `SEAMS_MESHES` (comma-separated names under assets/meshes, default
+//! spot,stanford-bunny,fandisk,rocker-arm,teapot), `SEAMS_STYLE` (default pebbles.jpg),
+//! `SEAMS_STEPS` (default 100), `DOTS_STEPS` (default 200), `ASSETS`, `CACHE`, `WEIGHTS`.
+//! Unwraps come from (and go to) the cache; everything else is computed in a temp dir.
+
+use glam::{DVec2, DVec3};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use surftex::measure::{dots, seam};
+use surftex::mesh::Mesh;
+use surftex::precompute::{self, file, texels::BorderRule, Params, Precompute, TangentRule};
+use surftex::synth::{self, image_io::Rgb};
+use surftex::unwrap::{self, UnwrapOptions};
+
+fn env(name: &str, default: &str) -> String {
+    std::env::var(name).unwrap_or_else(|_| default.to_string())
+}
+
+fn unwrapped(assets: &Path, cache: &Path, name: &str, res: u32) -> Mesh {
+    let input = assets.join("meshes").join(format!("{name}.obj"));
+    let o = unwrap::run(&input, &UnwrapOptions { resolution: res, ..Default::default() }, cache).expect("unwrap");
+    surftex::mesh::load(&o.entry.obj).expect("load unwrapped mesh")
+}
+
+fn tables(mesh: &Mesh, res: u32, rule: BorderRule, dest: &Path) -> PathBuf {
+    let params = Params { width: res, height: res, levels: 6, tangents: TangentRule::Paper };
+    let c = precompute::compute_with(mesh, &params, rule).expect("precompute");
+    file::write(dest, "bench", "bench", &params, &c).expect("write tables")
+}
+
+struct Synth {
+    seam: seam::SeamMeasure,
+    mip1: seam::SeamMeasure,
+    out: PathBuf,
+    seconds: f64,
+}
+
+fn synthesize(pre: &Path, style: &Path, weights: &Path, steps: usize, out: &Path) -> Synth {
+    let mut o = synth::Options::new(pre.to_path_buf(), style.to_path_buf(), weights.to_path_buf(), out.to_path_buf());
+    o.steps = steps;
+    o.milestones = vec![steps * 2 / 5, steps * 4 / 5];
+    o.checkpoint_every = 0;
+    o.progress = false;
+    let r = synth::run(&o).expect("synth");
+    let (mesh, img, _) = surftex::measure::load_textured(out).expect("read output");
+    let links = mesh.topology().links;
+    Synth { seam: seam::measure(&mesh, &links, &img), mip1: seam::measure(&mesh, &links, &seam::mip(&img)), out: out.to_path_buf(), seconds: r.seconds }
+}
+
+/// The exemplar tiled over a W×H atlas at one exemplar pixel per texel.
+fn laid_on_atlas(style: &Path, w: usize, h: usize) -> Rgb {
+    let s = synth::image_io::load_style(style, 1.0).expect("style");
+    let data = (0..w * h)
+        .flat_map(|i| {
+            let (x, y) = ((i % w) % s.width, (i / w) % s.height);
+            let j = (y * s.width + x) * 3;
+            [s.data[j], s.data[j + 1], s.data[j + 2]]
+        })
+        .collect();
+    seam::quantized(&Rgb { width: w, height: h, data })
+}
+
+/// A flat unit square in z = 0 as an n×n grid of quads, UV = (x, y): isometric, one chart.
+fn flat_grid(n: usize) -> Mesh {
+    let mut m = Mesh::default();
+    for j in 0..=n {
+        for i in 0..=n {
+            let (x, y) = (i as f64 / n as f64, j as f64 / n as f64);
+            m.positions.push(DVec3::new(x, y, 0.0));
+            m.uvs.push(DVec2::new(x, y));
+        }
+    }
+    let v = |i: usize, j: usize| (j * (n + 1) + i) as u32;
+    for j in 0..n {
+        for i in 0..n {
+            for t in [[v(i, j), v(i + 1, j), v(i + 1, j + 1)], [v(i, j), v(i + 1, j + 1), v(i, j + 1)]] {
+                m.triangles.push(t);
+                m.uv_triangles.push(t);
+            }
+        }
+    }
+    m
+}
+
+fn main() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let assets = PathBuf::from(env("ASSETS", &root.join("../shared/assets").to_string_lossy()));
+    let cache = PathBuf::from(env("CACHE", &root.join("cache").to_string_lossy()));
+    let weights = PathBuf::from(env("WEIGHTS", &cache.join("weights/vgg16-imagenet.safetensors").to_string_lossy()));
+    let res: u32 = env("SEAMS_RES", "256").parse().unwrap();
+    let steps: usize = env("SEAMS_STEPS", "100").parse().unwrap();
+    let dot_steps: usize = env("DOTS_STEPS", "200").parse().unwrap();
+    let pre_res: u32 = env("PRECOMPUTE_RES", "1024").parse().unwrap();
+    let pre_reps: usize = env("PRECOMPUTE_REPS", "2").parse().unwrap();
+    let style = assets.join("styles").join(env("SEAMS_STYLE", "pebbles.jpg"));
+    let dots_style = assets.join("styles/dots.png");
+    let meshes = env("SEAMS_MESHES", "spot,stanford-bunny,fandisk,rocker-arm,teapot");
+    let work = tempfile::tempdir().unwrap();
+    let w = work.path();
+    let started = Instant::now();
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    println!("seams benchmark: {res}², {steps} steps (style {}), dots {dot_steps} steps; load average {}", style.display(), load.split(' ').take(3).collect::<Vec<_>>().join(" "));
+
+    // 1. Seam ratio per mesh.
+    println!("{:<16} {:>7} {:>7} | {:>9} {:>9} {:>9} | {:>9} {:>9} {:>9} | goal", "mesh", "charts", "seams", "old", "new", "2D atlas", "old mip1", "new mip1", "2D mip1");
+    let mut rows = Vec::new();
+    for name in meshes.split(',').filter(|s| !s.is_empty()) {
+        let mesh = unwrapped(&assets, &cache, name, res);
+        let links = mesh.topology().links;
+        let charts = precompute::texels::charts(&mesh, &links).iter().max().map_or(0, |m| m + 1);
+        let mut r = Vec::new();
+        for rule in [BorderRule::Clamp, BorderRule::Continue] {
+            let dir = w.join(format!("{name}-{rule:?}"));
+            std::fs::create_dir_all(&dir).unwrap();
+            let t = tables(&mesh, res, rule, &dir.join("tables.stp"));
+            r.push(synthesize(&t, &style, &weights, steps, &dir.join("out")));
+        }
+        let flat = laid_on_atlas(&style, res as usize, res as usize);
+        let (f0, f1) = (seam::measure(&mesh, &links, &flat), seam::measure(&mesh, &links, &seam::mip(&flat)));
+        println!(
+            "{:<16} {:>7} {:>7} | {:>9.3} {:>9.3} {:>9.3} | {:>9.3} {:>9.3} {:>9.3} | new {:.2}x of 1.1 ({:.0} s + {:.0} s)",
+            name, charts, r[1].seam.seam_edges, r[0].seam.ratio, r[1].seam.ratio, f0.ratio, r[0].mip1.ratio, r[1].mip1.ratio, f1.ratio,
+            r[1].seam.ratio / 1.1, r[0].seconds, r[1].seconds
+        );
+        rows.push(serde_json::json!({"mesh": name, "charts": charts, "old": r[0].seam.json(), "new": r[1].seam.json(), "atlas_2d": f0.json(),
+            "old_mip1": r[0].mip1.ratio, "new_mip1": r[1].mip1.ratio, "atlas_2d_mip1": f1.ratio}));
+    }
+
+    // 2. Dots: closed curved mesh vs flat grid, same chain (precompute, synth, written texture).
+    let mut dot_rows = Vec::new();
+    for (label, mesh) in [("spot (closed, curved)", unwrapped(&assets, &cache, "spot", res)), ("flat grid", flat_grid(32))] {
+        let dir = w.join(format!("dots-{}", dot_rows.len()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let t = tables(&mesh, res, BorderRule::Continue, &dir.join("tables.stp"));
+        let s = synthesize(&t, &dots_style, &weights, dot_steps, &dir.join("out"));
+        let pre = Precompute::open(&t).unwrap();
+        let (_, img, _) = surftex::measure::load_textured(&s.out).unwrap();
+        let d = dots::of_texture(&pre, &img).unwrap();
+        dot_rows.push((label, d));
+    }
+    let (c, f) = (dot_rows[0].1, dot_rows[1].1);
+    println!("dots ({dot_steps} steps): {:<22} {:>5} {:>14} {:>12} {:>10}", "mesh", "dots", "median aspect", "mean radius", "radius cv");
+    for (label, d) in &dot_rows {
+        println!("                  {:<22} {:>5} {:>14.3} {:>12.2} {:>10.3}", label, d.dots, d.median_aspect, d.mean_radius, d.radius_cv);
+    }
+    println!("dot aspect: curved − flat = {:+.3} (goal within ±0.05); radius cv curved/flat = {:.2}x", c.median_aspect - f.median_aspect, c.radius_cv / f.radius_cv);
+
+    // 3. Precompute time, old rule vs new, alternating.
+    let bunny = unwrapped(&assets, &cache, "stanford-bunny", pre_res);
+    let params = Params { width: pre_res, height: pre_res, levels: 6, tangents: TangentRule::Paper };
+    let mut best = [f64::INFINITY; 2];
+    for _ in 0..pre_reps {
+        for (i, rule) in [BorderRule::Clamp, BorderRule::Continue].into_iter().enumerate() {
+            let t = Instant::now();
+            let c = precompute::compute_with(&bunny, &params, rule).unwrap();
+            best[i] = best[i].min(t.elapsed().as_secs_f64());
+            if i == 1 {
+                let b = c.border;
+                println!("bunny {pre_res}²: {} border texels of {} ({} stopped at a boundary), {} gutter pixels", b.border, c.texel_point.len(), b.stopped, c.gutter.pixel.len());
+            }
+        }
+    }
+    println!("precompute bunny {pre_res}²: old rule {:.2} s, new {:.2} s (best of {pre_reps}): {:.3}x (goal <= 1.10x)", best[0], best[1], best[1] / best[0]);
+    println!("{}", serde_json::json!({"seams": rows, "dots": {"curved": c.json(), "flat": f.json()}, "precompute_seconds": {"old": best[0], "new": best[1]}, "total_seconds": started.elapsed().as_secs_f64()}));
+}
