@@ -11,20 +11,20 @@
 //! texture gives the pixel that weighted colour; pixels whose walk stops (a mesh boundary) or
 //! whose landing reads no used texel are not in the gutter and are left to dilation.
 //!
-//! Four rings cover bilinear filtering at level 0 (one ring) and at mip level 1 (a level-1
-//! texel half outside a chart averages level-0 pixels up to two rings out, and its bilinear
-//! neighbour two more).
+//! Three rings cover bilinear filtering at level 0 (one ring) and at mip level 1: a level-1
+//! texel straddling a chart's border averages level-0 pixels up to one ring out, and the
+//! level-1 texel beyond it, which bilinear filtering there also reads, rings two and three.
 
 use super::taps::Lookup;
 use super::texels::{self, closest, nudge, pixel_corners};
 use super::trace::{Surface, SurfacePoint};
-use crate::mesh::Mesh;
+use crate::mesh::{EdgeLink, Mesh};
 use crate::tables::CORNERS;
 use glam::DVec2;
 use rayon::prelude::*;
 
 /// How many rings of unused pixels around the used texels get a continued value.
-pub const RINGS: u32 = 4;
+pub const RINGS: u32 = 3;
 /// Rows per band of parallel work.
 const BAND: u32 = 16;
 
@@ -60,8 +60,10 @@ fn ring_distance(at_pixel: &[u32], w: usize, h: usize) -> Vec<u8> {
     d
 }
 
-/// The gutter of a rasterized layout.
-pub fn gutter(surf: &Surface, mesh: &Mesh, look: &Lookup, w: u32, h: u32) -> Gutter {
+/// The gutter of a rasterized layout. Only faces on a chart's border (an edge with no neighbour,
+/// or one in another chart) are searched for the nearest triangle: the closest point of a
+/// layout without overlaps to a point outside it lies on such an edge.
+pub fn gutter(surf: &Surface, mesh: &Mesh, links: &[[EdgeLink; 3]], look: &Lookup, w: u32, h: u32) -> Gutter {
     let (wu, hu) = (w as usize, h as usize);
     let dist = ring_distance(look.at_pixel, wu, hu);
     let bands = h.div_ceil(BAND) as usize;
@@ -69,6 +71,13 @@ pub fn gutter(surf: &Surface, mesh: &Mesh, look: &Lookup, w: u32, h: u32) -> Gut
     let tris: Vec<Option<([DVec2; 3], [u32; 4])>> = (0..mesh.triangles.len())
         .into_par_iter()
         .map(|f| {
+            let on_border = links[f].iter().any(|l| match l.across() {
+                Some((g, _)) => look.face_chart[g as usize] != look.face_chart[f],
+                None => true,
+            });
+            if !on_border {
+                return None;
+            }
             let t = pixel_corners(mesh, f, w, h);
             if t.iter().any(|p| !p.is_finite()) || (t[1] - t[0]).perp_dot(t[2] - t[0]) == 0.0 {
                 return None;

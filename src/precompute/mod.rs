@@ -304,7 +304,7 @@ pub fn compute_with(mesh: &Mesh, params: &Params, border_rule: texels::BorderRul
     }
 
     let gutter = match border_rule {
-        texels::BorderRule::Continue => gutter::gutter(&surf, mesh, &look, w, h),
+        texels::BorderRule::Continue => gutter::gutter(&surf, mesh, &topo.links, &look, w, h),
         texels::BorderRule::Clamp => gutter::Gutter::default(),
     };
     clock.lap("gutter");
