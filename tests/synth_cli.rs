@@ -58,6 +58,13 @@ fn outputs_resume_and_thread_count_independence() {
     }
     let png = image::open(a.join("texture.png")).unwrap();
     assert_eq!((png.width(), png.height()), (64, 64));
+    // The seam measure: in synth's JSON, and the same from `inspect` of the output directory.
+    let sr = ja["seam_ratio"].as_f64().expect("seam_ratio in the JSON line");
+    let io = Command::new(env!("CARGO_BIN_EXE_inspect")).arg(&a).output().unwrap();
+    assert!(io.status.success(), "inspect failed: {}", String::from_utf8_lossy(&io.stderr));
+    let ji: Value = serde_json::from_slice(&io.stdout).unwrap();
+    let ir = ji["seam_ratio"].as_f64().expect("inspect prints seam_ratio");
+    assert!(sr > 0.0 && (sr - ir).abs() < 1e-3 * sr, "synth says {sr}, inspect {ir}");
     let csv = std::fs::read_to_string(a.join("loss.csv")).unwrap();
     let rows: Vec<&str> = csv.lines().collect();
     assert_eq!(rows[0], "step,loss");
