@@ -10,7 +10,10 @@
 //!    curved mesh (spot) and on a flat isometric grid (a unit square, UV = xy) through the same
 //!    chain: median aspect ratio and radius spread.
 //! 3. **Precompute time** on bunny at `PRECOMPUTE_RES`² (default 1024, 6 levels): the old rule
-//!    and the new one, alternating, best of `PRECOMPUTE_REPS` (default 2) each, as a ratio.
+//!    and the new one, alternating, best of `PRECOMPUTE_REPS` (default 3) each, wall and CPU
+//!    seconds (CPU time is the steadier figure on a shared machine), as ratios.
+//!
+//! `SEAMS_PARTS` (default `seams,dots,precompute`) picks the parts to run.
 //!
 //! Environment: `SEAMS_MESHES` (comma-separated names under assets/meshes, default
 //! spot,stanford-bunny,fandisk,rocker-arm), `SEAMS_STYLE` (default pebbles.jpg),
@@ -25,6 +28,14 @@ use surftex::mesh::Mesh;
 use surftex::precompute::{self, file, texels::BorderRule, Params, Precompute, TangentRule};
 use surftex::synth::{self, image_io::Rgb};
 use surftex::unwrap::{self, UnwrapOptions};
+
+/// CPU seconds (user + system, all threads) of this process so far.
+fn cpu_seconds() -> f64 {
+    let s = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let f: Vec<&str> = s.rsplit(')').next().unwrap_or("").split_whitespace().collect();
+    let tick = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
+    (tick(11) + tick(12)) / 100.0
+}
 
 fn env(name: &str, default: &str) -> String {
     std::env::var(name).unwrap_or_else(|_| default.to_string())
@@ -105,10 +116,11 @@ fn main() {
     let steps: usize = env("SEAMS_STEPS", "60").parse().unwrap();
     let dot_steps: usize = env("DOTS_STEPS", "150").parse().unwrap();
     let pre_res: u32 = env("PRECOMPUTE_RES", "1024").parse().unwrap();
-    let pre_reps: usize = env("PRECOMPUTE_REPS", "2").parse().unwrap();
+    let pre_reps: usize = env("PRECOMPUTE_REPS", "3").parse().unwrap();
     let style = assets.join("styles").join(env("SEAMS_STYLE", "pebbles.jpg"));
     let dots_style = assets.join("styles/dots.png");
-    let meshes = env("SEAMS_MESHES", "spot,stanford-bunny,fandisk,rocker-arm");
+    let parts = env("SEAMS_PARTS", "seams,dots,precompute");
+    let meshes = if parts.contains("seams") { env("SEAMS_MESHES", "spot,stanford-bunny,fandisk,rocker-arm") } else { String::new() };
     let work = tempfile::tempdir().unwrap();
     let w = work.path();
     let started = Instant::now();
@@ -142,7 +154,8 @@ fn main() {
 
     // 2. Dots: closed curved mesh vs flat grid, same chain (precompute, synth, written texture).
     let mut dot_rows = Vec::new();
-    for (label, mesh) in [("spot (closed, curved)", unwrapped(&assets, &cache, "spot", res)), ("flat grid", flat_grid(32))] {
+    let dot_meshes = if parts.contains("dots") { vec![("spot (closed, curved)", unwrapped(&assets, &cache, "spot", res)), ("flat grid", flat_grid(32))] } else { Vec::new() };
+    for (label, mesh) in dot_meshes {
         let dir = w.join(format!("dots-{}", dot_rows.len()));
         std::fs::create_dir_all(&dir).unwrap();
         let t = tables(&mesh, res, BorderRule::Continue, &dir.join("tables.stp"));
@@ -152,28 +165,40 @@ fn main() {
         let d = dots::of_texture(&pre, &img).unwrap();
         dot_rows.push((label, d));
     }
-    let (c, f) = (dot_rows[0].1, dot_rows[1].1);
-    println!("dots ({dot_steps} steps): {:<22} {:>5} {:>14} {:>12} {:>10}", "mesh", "dots", "median aspect", "mean radius", "radius cv");
-    for (label, d) in &dot_rows {
-        println!("                  {:<22} {:>5} {:>14.3} {:>12.2} {:>10.3}", label, d.dots, d.median_aspect, d.mean_radius, d.radius_cv);
-    }
-    println!("dot aspect: curved − flat = {:+.3} (goal within ±0.05); radius cv curved/flat = {:.2}x", c.median_aspect - f.median_aspect, c.radius_cv / f.radius_cv);
+    let dots_json = if dot_rows.len() == 2 {
+        let (c, f) = (dot_rows[0].1, dot_rows[1].1);
+        println!("dots ({dot_steps} steps): {:<22} {:>5} {:>14} {:>12} {:>10}", "mesh", "dots", "median aspect", "mean radius", "radius cv");
+        for (label, d) in &dot_rows {
+            println!("                  {:<22} {:>5} {:>14.3} {:>12.2} {:>10.3}", label, d.dots, d.median_aspect, d.mean_radius, d.radius_cv);
+        }
+        println!("dot aspect: curved − flat = {:+.3} (goal within ±0.05); radius cv curved/flat = {:.2}x", c.median_aspect - f.median_aspect, c.radius_cv / f.radius_cv);
+        serde_json::json!({"curved": c.json(), "flat": f.json()})
+    } else {
+        serde_json::Value::Null
+    };
 
     // 3. Precompute time, old rule vs new, alternating.
-    let bunny = unwrapped(&assets, &cache, "stanford-bunny", pre_res);
-    let params = Params { width: pre_res, height: pre_res, levels: 6, tangents: TangentRule::Paper };
-    let mut best = [f64::INFINITY; 2];
-    for _ in 0..pre_reps {
-        for (i, rule) in [BorderRule::Clamp, BorderRule::Continue].into_iter().enumerate() {
-            let t = Instant::now();
-            let c = precompute::compute_with(&bunny, &params, rule).unwrap();
-            best[i] = best[i].min(t.elapsed().as_secs_f64());
-            if i == 1 {
-                let b = c.border;
-                println!("bunny {pre_res}²: {} border texels of {} ({} stopped at a boundary), {} gutter pixels", b.border, c.texel_point.len(), b.stopped, c.gutter.pixel.len());
+    let (mut best, mut best_cpu) = ([f64::NAN; 2], [f64::NAN; 2]);
+    if parts.contains("precompute") {
+        let bunny = unwrapped(&assets, &cache, "stanford-bunny", pre_res);
+        let params = Params { width: pre_res, height: pre_res, levels: 6, tangents: TangentRule::Paper };
+        (best, best_cpu) = ([f64::INFINITY; 2], [f64::INFINITY; 2]);
+        for rep in 0..pre_reps {
+            for (i, rule) in [BorderRule::Clamp, BorderRule::Continue].into_iter().enumerate() {
+                let (t, cpu) = (Instant::now(), cpu_seconds());
+                let c = precompute::compute_with(&bunny, &params, rule).unwrap();
+                best[i] = best[i].min(t.elapsed().as_secs_f64());
+                best_cpu[i] = best_cpu[i].min(cpu_seconds() - cpu);
+                if i == 1 && rep == 0 {
+                    let b = c.border;
+                    println!("bunny {pre_res}²: {} border texels of {} ({} stopped at a boundary), {} gutter pixels", b.border, c.texel_point.len(), b.stopped, c.gutter.pixel.len());
+                }
             }
         }
+        println!(
+            "precompute bunny {pre_res}² (best of {pre_reps}): old rule {:.2} s wall, {:.2} s CPU; new {:.2} s wall, {:.2} s CPU: wall {:.3}x, CPU {:.3}x (goal <= 1.10x)",
+            best[0], best_cpu[0], best[1], best_cpu[1], best[1] / best[0], best_cpu[1] / best_cpu[0]
+        );
     }
-    println!("precompute bunny {pre_res}²: old rule {:.2} s, new {:.2} s (best of {pre_reps}): {:.3}x (goal <= 1.10x)", best[0], best[1], best[1] / best[0]);
-    println!("{}", serde_json::json!({"seams": rows, "dots": {"curved": c.json(), "flat": f.json()}, "precompute_seconds": {"old": best[0], "new": best[1]}, "total_seconds": started.elapsed().as_secs_f64()}));
+    println!("{}", serde_json::json!({"seams": rows, "dots": dots_json, "precompute_seconds": {"old": best[0], "new": best[1], "old_cpu": best_cpu[0], "new_cpu": best_cpu[1]}, "total_seconds": started.elapsed().as_secs_f64()}));
 }
