@@ -9,7 +9,8 @@
 //! Defaults follow the reference code (REFERENCE-NOTES.md): every conv and pool output, texels
 //! initialized uniform in [0, 0.2] (seeded), Adam lr 0.1 halved after steps 200 and 400, 500
 //! steps, clamp to [0, 1] after every step. Unused texels are not optimized (they are not in
-//! the tables); the written texture fills them by dilation.
+//! the tables); the written texture fills the gutter around each chart from across the seam
+//! ([`gutter_fill`]) and the rest by dilation.
 
 pub mod adam;
 pub mod checkpoint;
