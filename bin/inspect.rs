@@ -1,6 +1,8 @@
 //! `inspect FILE`: summary of a precompute file or weights; `--verify`, `--export DIR` (.npy),
 //! `--png DIR` (pictures on the UV layout); `--import-to OUT` converts weights; `--ao OUT.png`
 //! bakes a precompute's ambient occlusion.
+//! `--png DIR` (pictures on the UV layout); `--import-to OUT` converts weights; a synth output
+//! directory or a textured GLB: its seam measure (`--dots TABLES`: and its dot measure).
 use clap::Parser;
 use std::path::PathBuf;
 use surftex::weights::{Arch, Preprocessing};
@@ -40,6 +42,10 @@ struct Args {
     /// Rays per texel of the AO bake (default 32).
     #[arg(long, value_name = "N")]
     ao_rays: Option<usize>,
+    /// For a textured output (a synth output directory or a GLB): also measure the dots of its
+    /// texture on this precompute file's texels (the tables the texture was synthesized on).
+    #[arg(long, value_name = "TABLES")]
+    dots: Option<PathBuf>,
 }
 
 fn parse_preprocessing(s: &str) -> Result<Preprocessing, String> {
@@ -68,6 +74,7 @@ fn main() {
         license: a.license,
         ao: a.ao,
         ao_rays: a.ao_rays,
+        dots: a.dots,
     };
     surftex::cli::run("inspect", move || surftex::inspect::run(&req));
 }

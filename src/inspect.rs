@@ -26,6 +26,8 @@ pub struct Request {
     pub ao: Option<PathBuf>,
     /// Rays per texel of that bake (default [`crate::ao::AoOptions`]'s).
     pub ao_rays: Option<usize>,
+    /// For a textured output: the precompute file to measure its dots on.
+    pub dots: Option<PathBuf>,
 }
 
 pub fn run(req: &Request) -> Result<serde_json::Value> {
@@ -43,7 +45,11 @@ pub fn run(req: &Request) -> Result<serde_json::Value> {
         let opts = crate::ao::AoOptions { rays: req.ao_rays.unwrap_or(crate::ao::AoOptions::default().rays), ..Default::default() };
         return crate::ao::write_png(&req.file, png, &opts);
     }
+    if req.file.is_dir() {
+        return textured(req);
+    }
     match sniff(&req.file)? {
+        Kind::Gltf => textured(req),
         Kind::Precompute => precompute::inspect(
             &req.file,
             &InspectOptions { verify: req.verify, export: req.export.clone(), png: req.png.clone() },
@@ -57,7 +63,20 @@ pub fn run(req: &Request) -> Result<serde_json::Value> {
     }
 }
 
+/// A synth output directory or a textured GLB: the seam measure, and with `--dots` the dot
+/// measure of its texture on those tables.
+fn textured(req: &Request) -> Result<serde_json::Value> {
+    let mut j = crate::measure::seam_of_output(&req.file)?;
+    if let Some(tables) = &req.dots {
+        let pre = precompute::Precompute::open(tables)?;
+        let (_, img, _) = crate::measure::load_textured(&req.file)?;
+        j["dots"] = crate::measure::dots::of_texture(&pre, &img)?.json();
+    }
+    Ok(j)
+}
+
 enum Kind {
+    Gltf,
     Precompute,
     Safetensors,
     Unknown,
@@ -69,6 +88,9 @@ fn sniff(path: &Path) -> Result<Kind> {
     let n = read_up_to(&mut f, &mut head).map_err(|e| Error::io(path, e))?;
     if n >= 8 && &head[..8] == precompute::MAGIC {
         return Ok(Kind::Precompute);
+    }
+    if n >= 4 && &head[..4] == b"glTF" {
+        return Ok(Kind::Gltf);
     }
     // safetensors: u64 little-endian header length, then a JSON object.
     if n == 9 && head[8] == b'{' {

@@ -28,6 +28,7 @@ pub mod engine;
 pub mod synth;
 pub mod render;
 pub mod inspect;
+pub mod measure;
 pub mod cli;
 pub mod csr;
 pub mod ao;

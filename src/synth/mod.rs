@@ -9,12 +9,14 @@
 //! Defaults follow the reference code (REFERENCE-NOTES.md): every conv and pool output, texels
 //! initialized uniform in [0, 0.2] (seeded), Adam lr 0.1 halved after steps 200 and 400, 500
 //! steps, clamp to [0, 1] after every step. Unused texels are not optimized (they are not in
-//! the tables); the written texture fills them by dilation.
+//! the tables); the written texture fills the gutter around each chart from across the seam
+//! ([`gutter_fill`]) and the rest by dilation.
 
 pub mod adam;
 pub mod checkpoint;
 pub mod cli;
 pub mod content;
+pub mod gutter_fill;
 pub mod image_io;
 pub mod plot;
 
@@ -104,6 +106,9 @@ pub struct Outcome {
     pub losses: Vec<f64>,
     /// Style transfer: source, settings and the final loss's parts (`null` otherwise).
     pub content: Option<serde_json::Value>,
+    /// The seam measure of the written texture (`crate::measure::seam`); NaN where the mesh
+    /// has no seam or no interior edge.
+    pub seam_ratio: f64,
 }
 
 impl Outcome {
@@ -122,6 +127,7 @@ impl Outcome {
             "seconds": self.seconds,
             "seconds_per_step": self.seconds_per_step,
             "content": self.content,
+            "seam_ratio": if self.seam_ratio.is_finite() { serde_json::json!(self.seam_ratio) } else { serde_json::Value::Null },
         })
     }
 }
@@ -322,7 +328,7 @@ pub fn run(opts: &Options) -> Result<Outcome> {
     let initial_loss = state.losses.first().copied().unwrap_or(final_loss);
 
     // Outputs.
-    let img = image_io::dilated_texture(&tables, &state.texels);
+    let img = gutter_fill::texture(&pre, &state.texels)?;
     let png = image_io::png_bytes(&img)?;
     let texture = atomic::write_bytes(opts.out.join("texture.png"), &png)?;
     let exr = if opts.exr { Some(atomic::write_bytes(opts.out.join("texture.exr"), &image_io::exr_bytes(&img)?)?) } else { None };
@@ -345,7 +351,9 @@ pub fn run(opts: &Options) -> Result<Outcome> {
     let mut curve = state.losses.clone();
     curve.push(final_loss);
     let loss_png = atomic::write_bytes(opts.out.join("loss.png"), &plot::loss_png(&curve)?)?;
-    let glb = crate::mesh::export::write_glb(&opts.out.join("mesh.glb"), &pre.mesh(), Some(&png))?;
+    let mesh = pre.mesh();
+    let seam_ratio = crate::measure::seam::measure(&mesh, &mesh.topology().links, &crate::measure::seam::quantized(&img)).ratio;
+    let glb = crate::mesh::export::write_glb(&opts.out.join("mesh.glb"), &mesh, Some(&png))?;
     let checkpoint = atomic::write_bytes(&ckpt_path, &state.to_bytes()?)?;
     Ok(Outcome {
         texture,
@@ -362,6 +370,7 @@ pub fn run(opts: &Options) -> Result<Outcome> {
         seconds_per_step: if steps_run > 0 { loop_seconds / steps_run as f64 } else { 0.0 },
         losses: state.losses,
         content: content_json,
+        seam_ratio,
     })
 }
 
