@@ -1,6 +1,7 @@
 //! Atomic file writes: write a temporary file in the destination's directory, fsync it, rename
 //! it over the final name, fsync the directory. A crash or kill never leaves an incomplete file
-//! under a final name; at worst a `.tmp-*` file that the next run ignores.
+//! under a final name; at worst a `.tmp-<pid>-*` file, which the next run that locks the same
+//! cache entry removes ([`remove_stale_temporaries`]).
 
 use crate::error::{Error, Result};
 use std::fs::File;
@@ -91,4 +92,30 @@ fn unique() -> u64 {
         .map(|d| d.as_nanos() as u64)
         .unwrap_or(0);
     t ^ (COUNTER.fetch_add(1, Ordering::Relaxed) << 48)
+}
+
+/// Remove the `.tmp-<pid>-…` files in `dir` whose writer process is gone (killed mid-write).
+/// Callers hold the directory's cache lock, so no live writer of ours is inside; the process
+/// check only spares an unrelated live process that reused the pid. Errors are ignored: a
+/// leftover is wasted space, never a wrong result.
+pub fn remove_stale_temporaries(dir: &Path) {
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let Some(rest) = name.to_str().and_then(|n| n.strip_prefix(".tmp-")) else { continue };
+        let Some(pid) = rest.split('-').next().and_then(|p| p.parse::<u32>().ok()) else { continue };
+        if pid != std::process::id() && !process_alive(pid) {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
+/// Whether a process with this id exists (Linux: /proc; elsewhere assumed alive, so nothing
+/// is removed).
+fn process_alive(pid: u32) -> bool {
+    if cfg!(target_os = "linux") {
+        Path::new("/proc").join(pid.to_string()).exists()
+    } else {
+        true
+    }
 }

@@ -7,7 +7,9 @@
 //!
 //! Concurrency: two processes computing the same entry (`make -j`) take an exclusive lock on
 //! `<cache>/<stage>/<key>.lock` first; the second one waits, then finds the entry complete and
-//! reuses it. Files inside an entry are written atomically (see [`crate::atomic`]).
+//! reuses it. Files inside an entry are written atomically (see [`crate::atomic`]). Entries are
+//! verified on reuse by their stage (precompute: the file's own hashes and invariants; unwrap:
+//! the BLAKE3 of each file, recorded in `entry.json`); a damaged entry is recomputed.
 
 use crate::error::{Error, Result};
 use std::fs::File;
@@ -71,32 +73,47 @@ impl KeyBuilder {
 }
 
 /// One entry directory of the cache, held under an exclusive lock while it is produced.
+///
+/// The lock file `<root>/<stage>/<key>.lock` exists only while a process holds or waits for
+/// it: the holder removes it when the entry is dropped. That is safe because a process that
+/// takes the lock then checks that the path still names the file it locked, and starts over if
+/// the holder removed it meanwhile. A process killed with the lock held leaves a zero-byte lock
+/// file behind; it is harmless (the next run locks and removes it).
 pub struct Entry {
     pub dir: PathBuf,
     pub key: String,
+    lock_path: PathBuf,
     _lock: File,
 }
 
 impl Entry {
     /// Open (creating if needed) `<root>/<stage>/<key>/` and lock it against concurrent
-    /// producers. Blocks while another process holds the lock.
+    /// producers. Blocks while another process holds the lock. Temporary files that dead
+    /// processes left in the entry ([`crate::atomic`]'s `.tmp-<pid>-…`) are removed.
     pub fn lock(root: &Path, stage: &str, key: &str) -> Result<Entry> {
         let stage_dir = root.join(stage);
         std::fs::create_dir_all(&stage_dir).map_err(|e| {
             Error::input(&stage_dir, format!("cannot create cache directory: {e}"))
         })?;
         let lock_path = stage_dir.join(format!("{key}.lock"));
-        let lock = File::options()
-            .create(true)
-            .truncate(false)
-            .write(true)
-            .open(&lock_path)
-            .map_err(|e| Error::input(&lock_path, format!("cannot create lock file: {e}")))?;
-        lock.lock().map_err(|e| Error::io(&lock_path, e))?;
+        let lock = loop {
+            let lock = File::options()
+                .create(true)
+                .truncate(false)
+                .write(true)
+                .open(&lock_path)
+                .map_err(|e| Error::input(&lock_path, format!("cannot create lock file: {e}")))?;
+            lock.lock().map_err(|e| Error::io(&lock_path, e))?;
+            if same_file(&lock, &lock_path) {
+                break lock;
+            }
+            // The previous holder removed the file while we waited on it: lock the new one.
+        };
         let dir = stage_dir.join(key);
         std::fs::create_dir_all(&dir)
             .map_err(|e| Error::input(&dir, format!("cannot create cache entry: {e}")))?;
-        Ok(Entry { dir, key: key.to_string(), _lock: lock })
+        crate::atomic::remove_stale_temporaries(&dir);
+        Ok(Entry { dir, key: key.to_string(), lock_path, _lock: lock })
     }
 
     pub fn path(&self, name: &str) -> PathBuf {
@@ -107,6 +124,30 @@ impl Entry {
     /// existence means complete).
     pub fn has_all(&self, names: &[&str]) -> bool {
         names.iter().all(|n| self.dir.join(n).is_file())
+    }
+}
+
+impl Drop for Entry {
+    fn drop(&mut self) {
+        // Still holding the lock: nobody else can be inside the entry, and waiters re-check.
+        let _ = std::fs::remove_file(&self.lock_path);
+    }
+}
+
+/// Whether the open file `f` is the file at `path` (same device and inode).
+fn same_file(f: &File, path: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        match (f.metadata(), std::fs::metadata(path)) {
+            (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+            _ => false,
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = (f, path);
+        true
     }
 }
 

@@ -13,10 +13,12 @@
 //! - [`synth`]: the optimization loop and its outputs.
 //! - [`render`]: headless wgpu views of a textured mesh.
 //! - [`cache`], [`atomic`], [`error`]: content-addressed artifacts, atomic writes, error types.
+//! - [`limits`]: the input size limits (README's table), each raisable by an environment variable.
 
 pub mod atomic;
 pub mod cache;
 pub mod error;
+pub mod limits;
 pub mod mesh;
 pub mod unwrap;
 pub mod precompute;

@@ -201,10 +201,22 @@ impl SurfaceTables<'_> {
         if self.texel_pixel.len() != self.levels[0].count {
             return bad("texel_pixel length differs from level-0 count".into());
         }
-        for p in self.texel_pixel {
+        // In range and unique: one pixel per texel (a bitmap over W×H; file readers bound W and
+        // H by their limit first, this guard only keeps a hand-built table from allocating).
+        if self.width as u64 * self.height as u64 > 1 << 32 {
+            return bad(format!("dimensions {}x{} are too large", self.width, self.height));
+        }
+
+        let mut taken = vec![0u64; (self.width as usize * self.height as usize).div_ceil(64)];
+        for (t, p) in self.texel_pixel.iter().enumerate() {
             if p[0] >= self.width || p[1] >= self.height {
                 return bad(format!("texel pixel {p:?} outside {}x{}", self.width, self.height));
             }
+            let i = p[1] as usize * self.width as usize + p[0] as usize;
+            if taken[i / 64] & (1 << (i % 64)) != 0 {
+                return bad(format!("texel {t}: pixel {p:?} is used by another texel"));
+            }
+            taken[i / 64] |= 1 << (i % 64);
         }
         for (l, lv) in self.levels.iter().enumerate() {
             let n = lv.count;
@@ -215,8 +227,19 @@ impl SurfaceTables<'_> {
                 return bad(format!("level {l}: tap index out of range"));
             }
             if let Some(w) = lv.tap_weight {
-                if w.len() != lv.tap_index.len() || w.iter().any(|x| !x.is_finite()) {
-                    return bad(format!("level {l}: bad tap weights"));
+                if w.len() != lv.tap_index.len() {
+                    return bad(format!("level {l}: tap weights have the wrong length"));
+                }
+                if let Some(x) = w.iter().find(|x| !(x.is_finite() && (0.0..=1.0).contains(*x))) {
+                    return bad(format!("level {l}: tap weight {x} outside [0, 1]"));
+                }
+                // Every tap is bilinear over its kept corners (failed taps are replaced), so its
+                // weights sum to 1 up to f32 round-off.
+                for (k, tap) in w.chunks_exact(lv.corners).enumerate() {
+                    let sum: f32 = tap.iter().sum();
+                    if (sum - 1.0).abs() > 1e-3 {
+                        return bad(format!("level {l}: item {} tap {}: weights sum to {sum}, not 1", k / TAPS, k % TAPS));
+                    }
                 }
             }
             if lv.back_offsets.len() != n + 1
@@ -229,11 +252,21 @@ impl SurfaceTables<'_> {
             if lv.back_slots.iter().any(|&s| s as usize >= lv.tap_index.len()) {
                 return bad(format!("level {l}: backward slot out of range"));
             }
+            // The exact transpose: each row lists distinct (ascending) live slots reading its
+            // source, and the rows together hold every live slot.
+            let live = |slot: usize| lv.tap_weight.map_or(true, |w| w[slot] != 0.0);
             for s in 0..n {
                 let r = lv.back_offsets[s] as usize..lv.back_offsets[s + 1] as usize;
-                if lv.back_slots[r].iter().any(|&slot| lv.tap_index[slot as usize] as usize != s) {
+                let row = &lv.back_slots[r];
+                if row.iter().any(|&slot| lv.tap_index[slot as usize] as usize != s || !live(slot as usize))
+                    || row.windows(2).any(|w| w[0] >= w[1])
+                {
                     return bad(format!("level {l}: backward table is not the transpose"));
                 }
+            }
+            let live_slots = (0..lv.tap_index.len()).filter(|&k| live(k)).count();
+            if live_slots != lv.back_slots.len() {
+                return bad(format!("level {l}: backward table misses {} slots", live_slots.abs_diff(lv.back_slots.len())));
             }
         }
         for (l, p) in self.poolings.iter().enumerate() {
@@ -247,10 +280,14 @@ impl SurfaceTables<'_> {
             {
                 return bad(format!("pooling {l}: bad offsets (empty group or wrong total)"));
             }
+            let mut seen = vec![false; n];
             for g in 0..m {
                 for &mem in &p.members[p.offsets[g] as usize..p.offsets[g + 1] as usize] {
                     if mem as usize >= n || p.group_of[mem as usize] as usize != g {
                         return bad(format!("pooling {l}: members and group_of disagree"));
+                    }
+                    if std::mem::replace(&mut seen[mem as usize], true) {
+                        return bad(format!("pooling {l}: item {mem} is in two groups (members are not a partition)"));
                     }
                 }
             }

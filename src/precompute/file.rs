@@ -355,10 +355,26 @@ impl Precompute {
     /// Map a file and check everything: header, section table, payload hash and the tables'
     /// consistency. What synth calls.
     pub fn open(path: &Path) -> Result<Precompute> {
+        Self::open_with(path, &crate::limits::Limits::from_env()?)
+    }
+
+    /// [`Precompute::open`] with explicit limits. After the hash, every invariant the engines
+    /// and the writers rely on is checked in one linear pass (see [`super::invariants`]).
+    pub fn open_with(path: &Path, limits: &crate::limits::Limits) -> Result<Precompute> {
         let p = Self::open_unverified(path)?;
         p.verify_hash()?;
-        p.tables().validate().map_err(|e| bad(path, e.to_string()))?;
+        p.check_invariants(limits)?;
         Ok(p)
+    }
+
+    /// The invariant checks of [`Precompute::open`] without the hash (what `open` adds after
+    /// verifying it; public so that the benchmark can time it alone).
+    pub fn check_invariants(&self, limits: &crate::limits::Limits) -> Result<()> {
+        let path = &self.path;
+        super::invariants::check_dimensions(self, limits).map_err(|m| bad(path, m))?;
+        self.tables().validate().map_err(|e| bad(path, e.to_string().trim_start_matches("internal error: ").to_string()))?;
+        super::invariants::check_sections(self).map_err(|m| bad(path, m))?;
+        Ok(())
     }
 
     /// Map a file checking only the header and the section table (sizes, bounds, types): all
@@ -631,4 +647,26 @@ impl Precompute {
     pub fn meta(&self) -> serde_json::Value {
         self.bytes("meta").and_then(|b| serde_json::from_slice(b).ok()).unwrap_or(serde_json::Value::Null)
     }
+}
+
+/// Recompute both hashes of a precompute file's bytes in place (header checksum, payload
+/// hash), as a tool that edits a file would. For tests and fuzzing: a resealed file passes the
+/// framing checks, so only the invariant checks of [`Precompute::open`] stand between its
+/// content and the engines. Bytes too short or with an impossible section table are left as
+/// they are.
+pub fn reseal(bytes: &mut [u8]) {
+    if bytes.len() < HEADER_BYTES {
+        return;
+    }
+    let header_bytes = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    if header_bytes < HEADER_BYTES || align(header_bytes) > bytes.len() {
+        return;
+    }
+    let mut h = blake3::Hasher::new();
+    h.update(&bytes[align(header_bytes)..]);
+    let payload = *h.finalize().as_bytes();
+    bytes[176..208].copy_from_slice(&payload);
+    bytes[208..240].fill(0);
+    let header_hash = *blake3::hash(&bytes[..header_bytes]).as_bytes();
+    bytes[208..240].copy_from_slice(&header_hash);
 }

@@ -19,6 +19,7 @@ pub mod frames;
 pub mod graph;
 pub mod inspect;
 pub mod input;
+pub mod invariants;
 pub mod pooling;
 pub mod shapes;
 pub mod taps;

@@ -20,6 +20,19 @@ pub struct EntryInfo {
     pub uvs: usize,
     pub charts: usize,
     pub uv_source: UvSource,
+    /// BLAKE3 of each other file of the entry (`mesh.obj`, `mesh.glb`, `report.json`), checked
+    /// whenever the entry is opened: a damaged entry is refused (and `unwrap` recomputes it).
+    /// Empty in entries written before the manifest existed, which are therefore recomputed.
+    #[serde(default)]
+    pub files: std::collections::BTreeMap<String, String>,
+}
+
+/// The files `entry.json`'s manifest covers.
+pub const HASHED_FILES: [&str; 3] = ["mesh.obj", "mesh.glb", "report.json"];
+
+/// The manifest of an entry directory's files as they are now.
+pub fn manifest(dir: &Path) -> Result<std::collections::BTreeMap<String, String>> {
+    HASHED_FILES.iter().map(|n| Ok((n.to_string(), crate::cache::hash_file(&dir.join(n))?))).collect()
 }
 
 /// A complete unwrap entry: its key (the upstream key of precompute), directory and files.
@@ -79,6 +92,16 @@ pub fn open_dir(dir: &Path) -> Result<UnwrapEntry> {
             &info_path,
             format!("unwrap entry of format {} (this build reads {FORMAT_VERSION}); run unwrap again", info.format_version),
         ));
+    }
+    if info.files.is_empty() {
+        return Err(Error::input(&info_path, "unwrap entry without a file manifest (written by an older surftex); run unwrap again"));
+    }
+    for name in HASHED_FILES {
+        let want = info.files.get(name).map(String::as_str);
+        let have = crate::cache::hash_file(&dir.join(name))?;
+        if want != Some(have.as_str()) {
+            return Err(Error::input(dir.join(name), "damaged unwrap cache entry: the file's hash differs from entry.json; run unwrap again"));
+        }
     }
     let dir_name = dir.canonicalize().ok().and_then(|d| d.file_name().map(|n| n.to_string_lossy().into_owned()));
     if dir_name.as_deref() != Some(info.key.as_str()) {

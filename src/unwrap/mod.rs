@@ -288,13 +288,18 @@ fn produce(
 ) -> Result<Outcome> {
     let key = key.to_string();
     if lock.has_all(&ENTRY_FILES) {
-        if let Ok(found) = entry::open_dir(&lock.dir) {
-            if let Ok(report) = entry::read_report(&found) {
+        match entry::open_dir(&lock.dir).and_then(|found| Ok((entry::read_report(&found)?, found))) {
+            Ok((report, found)) => {
                 let timings = Timings { total: t_start.elapsed().as_secs_f64(), ..Default::default() };
                 return Ok(Outcome { entry: found, report, reused: true, timings });
             }
+            // An entry that fails to read back or verify is rebuilt below (its files are
+            // overwritten, entry.json last).
+            Err(e) => {
+                eprintln!("unwrap: {e}; recomputing the entry");
+                let _ = std::fs::remove_file(lock.path("entry.json"));
+            }
         }
-        // An entry that fails to read back is rebuilt below (its files are overwritten).
     }
     let t = Instant::now();
     let (mesh, load) = mesh::load_with_report(input)?;
@@ -325,6 +330,7 @@ fn produce(
         uvs: u.mesh.uvs.len(),
         charts: u.charts,
         uv_source: u.source,
+        files: entry::manifest(&lock.dir)?,
     };
     let info_json = serde_json::to_vec_pretty(&info).map_err(|e| Error::Internal(e.to_string()))?;
     crate::atomic::write_bytes(lock.path("entry.json"), &info_json).map_err(|e| writable(e, &lock.dir))?;

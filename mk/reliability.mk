@@ -1,0 +1,21 @@
+# reliability (issue 14): the cost of the tables invariant check, and the fuzz loops.
+#
+#   make bench-invariants          check cost on bunny 1024² next to one synth step (one JSON line)
+#   make fuzz FUZZ_SECONDS=600     every reader's mutation loop for FUZZ_SECONDS each
+#                                  (FUZZ_READERS picks some: obj gltf render tables tables_raw weights style)
+.PHONY: bench-invariants fuzz
+INVARIANTS_RES ?= 1024
+bench-invariants: build
+	@u=$$($(BIN)/unwrap $(ASSETS)/meshes/stanford-bunny.obj --resolution $(INVARIANTS_RES) --cache-dir $(CACHE)); \
+	obj=$$(python3 -c 'import json,sys; print(json.loads(sys.argv[1])["obj"])' "$$u"); \
+	p=$$($(BIN)/precompute "$$obj" --resolution $(INVARIANTS_RES) --levels 6 --cache-dir $(CACHE)); \
+	path=$$(python3 -c 'import json,sys; print(json.loads(sys.argv[1])["path"])' "$$p"); \
+	$(CARGO) bench -q --bench invariants -- "$$path" $(WEIGHTS) 3
+
+FUZZ_SECONDS ?= 60
+FUZZ_READERS ?= obj gltf render tables tables_raw weights style
+fuzz:
+	@for r in $(FUZZ_READERS); do \
+	  SURFTEX_FUZZ_READER=$$r SURFTEX_FUZZ_SECONDS=$(FUZZ_SECONDS) \
+	    $(CARGO) test --release --test reliability_fuzz -- --ignored --nocapture fuzz_for_seconds || exit 1; \
+	done

@@ -1,0 +1,146 @@
+//! Tables files whose hashes are consistent but whose content is not (issue 14): every broken
+//! invariant the engines or writers rely on is refused at open, naming the file and the
+//! invariant; and a mutation loop over resealed files (hashes recomputed, so the semantic
+//! checks are what is exercised) never panics.
+
+use std::path::{Path, PathBuf};
+use surftex::precompute::{compute, file, shapes, Params, Precompute, TangentRule};
+
+fn good_file(dir: &Path) -> PathBuf {
+    let p = Params { width: 32, height: 32, levels: 3, tangents: TangentRule::Paper };
+    let c = compute(&shapes::cube(2), &p).unwrap();
+    let path = dir.join("good.stp");
+    file::write(&path, &"ab".repeat(32), &"cd".repeat(32), &p, &c).unwrap();
+    path
+}
+
+/// Byte range of section `name`'s payload.
+fn section(p: &Precompute, name: &str) -> std::ops::Range<usize> {
+    let s = p.info(name).unwrap_or_else(|| panic!("no section {name}"));
+    s.offset as usize..(s.offset + s.nbytes) as usize
+}
+
+/// Open `bytes` (resealed) as a file; the error text if refused.
+fn open_resealed(dir: &Path, mut bytes: Vec<u8>) -> Option<String> {
+    file::reseal(&mut bytes);
+    let path = dir.join("edited.stp");
+    std::fs::write(&path, &bytes).unwrap();
+    Precompute::open(&path).err().map(|e| {
+        assert_eq!(e.exit_code(), 2, "{e}");
+        e.to_string()
+    })
+}
+
+fn put_u32(b: &mut [u8], at: usize, v: u32) {
+    b[at..at + 4].copy_from_slice(&v.to_le_bytes());
+}
+
+#[test]
+fn consistent_hashes_with_broken_content_are_refused_naming_the_invariant() {
+    let tmp = tempfile::tempdir().unwrap();
+    let path = good_file(tmp.path());
+    let good = std::fs::read(&path).unwrap();
+    assert!(open_resealed(tmp.path(), good.clone()).is_none(), "reseal of a good file must keep it good");
+    let p = Precompute::open(&path).unwrap();
+    let n0 = p.tables().levels[0].count;
+    let r = |name: &str| section(&p, name).start;
+
+    // (what, edit, expected words in the message)
+    type Edit = Box<dyn Fn(&mut Vec<u8>, &dyn Fn(&str) -> usize)>;
+    let cases: Vec<(&str, Edit, &str)> = vec![
+        ("width 2^32-1", Box::new(|b: &mut Vec<u8>, _: &dyn Fn(&str) -> usize| put_u32(b, 24, u32::MAX)), "tables dimension"),
+        ("width changed", Box::new(|b: &mut Vec<u8>, _: &dyn Fn(&str) -> usize| put_u32(b, 24, 33)), "meta says"),
+        ("height changed", Box::new(|b: &mut Vec<u8>, _: &dyn Fn(&str) -> usize| put_u32(b, 28, 31)), "meta says"),
+        ("texel_triangle 0xFFFFFFFF", Box::new(|b: &mut Vec<u8>, r: &dyn Fn(&str) -> usize| put_u32(b, r("texel_triangle") + 8, u32::MAX)), "texel_triangle"),
+        ("representative 0xFFFFFFFF", Box::new(|b: &mut Vec<u8>, r: &dyn Fn(&str) -> usize| put_u32(b, r("level1_representative"), u32::MAX)), "representative"),
+        ("graph offsets", Box::new(|b: &mut Vec<u8>, r: &dyn Fn(&str) -> usize| put_u32(b, r("level0_graph_offsets") + 4, u32::MAX)), "graph_offsets"),
+        ("graph neighbour", Box::new(|b: &mut Vec<u8>, r: &dyn Fn(&str) -> usize| put_u32(b, r("level0_graph_neighbours"), u32::MAX)), "graph_neighbours"),
+        ("chart id", Box::new(|b: &mut Vec<u8>, r: &dyn Fn(&str) -> usize| put_u32(b, r("mesh_face_chart"), u32::MAX)), "mesh_face_chart"),
+        ("tap index", Box::new(|b: &mut Vec<u8>, r: &dyn Fn(&str) -> usize| put_u32(b, r("level0_tap_index") + 4, u32::MAX)), "tap index out of range"),
+        ("pool member duplicated", Box::new(|b: &mut Vec<u8>, r: &dyn Fn(&str) -> usize| {
+            let m = r("pool0_members");
+            let first: [u8; 4] = b[m..m + 4].try_into().unwrap();
+            b[m + 4..m + 8].copy_from_slice(&first);
+        }), "pooling 0"),
+        ("texel_pixel duplicated", Box::new(|b: &mut Vec<u8>, r: &dyn Fn(&str) -> usize| {
+            let t = r("texel_pixel");
+            let first: [u8; 8] = b[t..t + 8].try_into().unwrap();
+            b[t + 8..t + 16].copy_from_slice(&first);
+        }), "used by another texel"),
+        ("tap weight negative", Box::new(|b: &mut Vec<u8>, r: &dyn Fn(&str) -> usize| b[r("level0_tap_weight")..][..4].copy_from_slice(&(-0.5f32).to_le_bytes())), "outside [0, 1]"),
+        ("tap weight above 1", Box::new(|b: &mut Vec<u8>, r: &dyn Fn(&str) -> usize| b[r("level0_tap_weight")..][..4].copy_from_slice(&2f32.to_le_bytes())), "outside [0, 1]"),
+        ("tap weight 0", Box::new(|b: &mut Vec<u8>, r: &dyn Fn(&str) -> usize| {
+            // Tap 0 of texel 0, every corner zero.
+            b[r("level0_tap_weight")..][..16].fill(0);
+        }), "sum to"),
+        ("NaN frame", Box::new(|b: &mut Vec<u8>, r: &dyn Fn(&str) -> usize| b[r("texel_frame") + 12..][..4].copy_from_slice(&f32::NAN.to_le_bytes())), "texel_frame"),
+        ("NaN position", Box::new(|b: &mut Vec<u8>, r: &dyn Fn(&str) -> usize| b[r("texel_position") + 8..][..8].copy_from_slice(&f64::NAN.to_le_bytes())), "texel_position"),
+        ("NaN texel size", Box::new(|b: &mut Vec<u8>, r: &dyn Fn(&str) -> usize| b[r("texel_size")..][..8].copy_from_slice(&f64::NAN.to_le_bytes())), "texel_size"),
+        ("negative texel size", Box::new(|b: &mut Vec<u8>, r: &dyn Fn(&str) -> usize| b[r("texel_size")..][..8].copy_from_slice(&(-1f64).to_le_bytes())), "texel_size"),
+        ("backward slot dropped", Box::new(|b: &mut Vec<u8>, r: &dyn Fn(&str) -> usize| {
+            // Move one slot of source 0 to source 1: the rows no longer transpose the taps.
+            let o = r("level1_back_offsets");
+            let v = u32::from_le_bytes(b[o + 4..o + 8].try_into().unwrap());
+            put_u32(b, o + 4, v - 1);
+        }), "backward"),
+    ];
+    for (what, edit, words) in cases {
+        let mut b = good.clone();
+        edit(&mut b, &r);
+        let e = open_resealed(tmp.path(), b).unwrap_or_else(|| panic!("{what}: accepted"));
+        assert!(e.contains("edited.stp"), "{what}: {e}");
+        assert!(e.contains(words), "{what}: expected {words:?} in {e}");
+    }
+    assert!(n0 > 10);
+}
+
+/// Deterministic xorshift: the mutation loop's inputs are the same on every run.
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0
+    }
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n as u64) as usize
+    }
+}
+
+#[test]
+fn resealed_mutants_never_panic_and_refusals_are_input_errors() {
+    let tmp = tempfile::tempdir().unwrap();
+    let path = good_file(tmp.path());
+    let good = std::fs::read(&path).unwrap();
+    let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+    let (mut refused, mut accepted) = (0, 0);
+    let n = surftex_fuzz_budget(2_000);
+    for _ in 0..n {
+        let mut b = good.clone();
+        for _ in 0..1 + rng.below(4) {
+            let at = rng.below(b.len());
+            match rng.below(4) {
+                0 => b[at] ^= 1 << rng.below(8),
+                1 => b[at] = 0xFF,
+                2 => b[at] = 0,
+                _ => {
+                    let v = [0u32, 1, u32::MAX, 0x7FC0_0000, 0x3F80_0000][rng.below(5)];
+                    let at = at & !3;
+                    if at + 4 <= b.len() {
+                        put_u32(&mut b, at, v);
+                    }
+                }
+            }
+        }
+        match open_resealed(tmp.path(), b) {
+            Some(_) => refused += 1,
+            None => accepted += 1,
+        }
+    }
+    assert!(refused > n / 4, "{refused} refused, {accepted} accepted");
+}
+
+fn surftex_fuzz_budget(default: usize) -> usize {
+    std::env::var("SURFTEX_FUZZ_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(default)
+}
