@@ -28,3 +28,16 @@ pub fn run(binary: &str, body: impl FnOnce() -> Result<serde_json::Value> + std:
         }
     }
 }
+
+/// Refuse a path that is not valid UTF-8 where the JSON line will name it (an output directory
+/// or cache root): JSON strings are Unicode, and a lossy name would point elsewhere. Checked
+/// before anything is written.
+pub fn require_utf8(flag: &str, path: &std::path::Path) -> crate::error::Result<()> {
+    if path.to_str().is_none() {
+        return Err(crate::error::Error::input(
+            path,
+            format!("{flag}: the path is not valid UTF-8 (the JSON output must name it); choose a UTF-8 path"),
+        ));
+    }
+    Ok(())
+}

@@ -16,6 +16,7 @@
 //! - [`limits`]: the input size limits (README's table), each raisable by an environment variable.
 
 pub mod atomic;
+pub mod bounded_image;
 pub mod cache;
 pub mod error;
 pub mod limits;

@@ -74,6 +74,15 @@ pub fn parse_bytes(bytes: &[u8], path: &Path, format: Format, base: Option<&Path
         Ok(r) => r?,
         Err(_) => return Err(Error::input(path, "malformed mesh file (the parser gave up)")),
     };
+    // Limits before any per-face work (glTF checks them while flattening already).
+    let limits = crate::limits::Limits::from_env()?;
+    let (faces, vertices) = (raw.triangles.len() as u64, raw.positions.len() as u64);
+    if faces > limits.faces {
+        return Err(crate::limits::Limits::FACES.exceeded(path, "triangles", faces, limits.faces));
+    }
+    if vertices > limits.vertices {
+        return Err(crate::limits::Limits::VERTICES.exceeded(path, "vertices", vertices, limits.vertices));
+    }
     weld::clean(raw, path)
 }
 

@@ -12,6 +12,9 @@
 //! vertex, and *zero-area* when `|(b−a)×(c−a)| ≤ 1e-12·L²` with `L` its longest edge, i.e. its
 //! height is below 1e-12 of its longest edge (a scale-free test: collinear corners computed in
 //! floating point rarely give an exact zero). Neither has a tangent plane or a UV footprint.
+//! A *duplicate* face has the same three welded vertices as an earlier kept face (in either
+//! winding); only the first is kept (copies add nothing to the surface, and thousands of them
+//! made xatlas run for minutes).
 //!
 //! **Scale.** Coordinates are kept as they are (no normalisation): later stages work in the
 //! input's own units, and every length they derive (texel size) is relative.
@@ -46,6 +49,9 @@ pub struct LoadReport {
     pub degenerate_faces: usize,
     /// Faces dropped because their area is zero (relative test, see the module docs).
     pub zero_area_faces: usize,
+    /// Faces dropped because an earlier face has the same three vertices (either winding).
+    #[serde(default)]
+    pub duplicate_faces: usize,
     /// Vertices no kept face refers to.
     pub unreferenced_vertices: usize,
     /// What is left.
@@ -61,12 +67,13 @@ impl LoadReport {
     /// One human line summarizing the cleaning.
     pub fn summary(&self) -> String {
         format!(
-            "{} vertices, {} faces ({} vertices welded, {} degenerate and {} zero-area faces, {} unreferenced vertices dropped){}",
+            "{} vertices, {} faces ({} vertices welded, {} degenerate, {} zero-area and {} duplicate faces, {} unreferenced vertices dropped){}",
             self.vertices,
             self.faces,
             self.welded_vertices,
             self.degenerate_faces,
             self.zero_area_faces,
+            self.duplicate_faces,
             self.unreferenced_vertices,
             if self.has_uvs { ", with UVs" } else { "" }
         )
@@ -136,6 +143,7 @@ pub fn clean(raw: RawMesh, path: &Path) -> Result<(Mesh, LoadReport)> {
     // Faces.
     let mut triangles = Vec::with_capacity(raw.triangles.len());
     let mut uv_triangles = Vec::new();
+    let mut seen: std::collections::HashSet<[u32; 3]> = std::collections::HashSet::with_capacity(raw.triangles.len());
     for (f, t) in raw.triangles.iter().enumerate() {
         let w = [weld_to[t[0] as usize], weld_to[t[1] as usize], weld_to[t[2] as usize]];
         if w[0] == w[1] || w[1] == w[2] || w[0] == w[2] {
@@ -149,6 +157,12 @@ pub fn clean(raw: RawMesh, path: &Path) -> Result<(Mesh, LoadReport)> {
         let rel = ((b - a) / longest).cross((c - a) / longest).length();
         if !(rel > ZERO_AREA_REL) {
             report.zero_area_faces += 1;
+            continue;
+        }
+        let mut sorted = w;
+        sorted.sort_unstable();
+        if !seen.insert(sorted) {
+            report.duplicate_faces += 1;
             continue;
         }
         triangles.push(w);

@@ -39,6 +39,7 @@ pub fn run(req: &Request) -> Result<serde_json::Value> {
         return Err(opt(format!("--levels {} is out of range (1..=16)", req.levels)));
     }
     let root = cache::cache_root(req.cache_dir.as_deref());
+    crate::cli::require_utf8("--cache-dir", &root)?;
     let inp = input::resolve(&req.unwrapped, &root)?;
     let params = Params { width: req.resolution, height: req.resolution, levels: req.levels, tangents: req.tangents };
     let key = key(&inp.upstream_key, &params);

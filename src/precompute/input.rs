@@ -27,7 +27,10 @@ pub fn resolve(arg: &str, cache_root: &Path) -> Result<Input> {
         }
         Err(err) => {
             let p = PathBuf::from(arg);
-            if !p.is_file() {
+            // A file of a damaged unwrap entry is refused, not read as a plain mesh (which
+            // would build tables under a key that does not describe them).
+            let in_entry = p.parent().is_some_and(|d| d.join("entry.json").is_file());
+            if !p.is_file() || in_entry {
                 return Err(err);
             }
             let mesh = mesh::load(&p)?;

@@ -177,6 +177,7 @@ pub fn main(args: Args) -> Result<serde_json::Value> {
         return Err(Error::input(&input, "mesh has no texture coordinates (UVs); unwrap it first"));
     }
     let out = args.out.clone().unwrap_or_else(|| default_out(&input));
+    crate::cli::require_utf8("--out", &out)?;
     std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
 
     let gpu = Gpu::new()?;

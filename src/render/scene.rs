@@ -3,7 +3,7 @@
 //! and factor kept) or an OBJ.
 
 use crate::error::{Error, Result};
-use glam::{Mat3, Mat4, Vec2, Vec3};
+use glam::{Vec2, Vec3};
 use std::collections::HashMap;
 use std::path::Path;
 
@@ -95,123 +95,46 @@ impl Scene {
     }
 }
 
-/// Load a GLB or glTF file: every triangle primitive of the default scene (or of every node
-/// when there is no scene), world transforms applied.
+/// Load a GLB or glTF file through the one glTF reader ([`crate::mesh::gltf::read`]): every
+/// triangle primitive (triangles, strips, fans) of the default scene, world transforms applied,
+/// the file's normals where every primitive has them, the base-colour image, factor and
+/// sampler. Malformed files and files over the limits are input errors (exit 2).
 pub fn load_gltf(path: &Path) -> Result<Scene> {
-    let (doc, buffers, images) =
-        gltf::import(path).map_err(|e| Error::input(path, format!("cannot read glTF: {e}")))?;
-    let mut scene = Scene { base_color: [1.0; 3], has_uvs: true, ..Default::default() };
-    let mut texture_index: Option<usize> = None;
-    let mut any_normals_missing = false;
-    let mut stack: Vec<(gltf::Node, Mat4)> = match doc.default_scene().or_else(|| doc.scenes().next()) {
-        Some(s) => s.nodes().map(|n| (n, Mat4::IDENTITY)).collect(),
-        None => doc.nodes().map(|n| (n, Mat4::IDENTITY)).collect(),
+    let bytes = std::fs::read(path).map_err(|e| Error::input(path, format!("cannot read glTF: {e}")))?;
+    let base = path.parent().map(|p| if p.as_os_str().is_empty() { Path::new(".") } else { p });
+    let limits = crate::limits::Limits::from_env()?;
+    // Third-party code fed untrusted bytes: a panic left inside it is a malformed file to us
+    // (the reader validates first; this is the last resort, as for the mesh loaders).
+    let read = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| crate::mesh::gltf::read(&bytes, path, base, &limits, true)));
+    let g = match read {
+        Ok(r) => r?,
+        Err(_) => return Err(Error::input(path, "malformed glTF file (the parser gave up)")),
     };
-    while let Some((node, parent)) = stack.pop() {
-        let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
-        for child in node.children() {
-            stack.push((child, world));
-        }
-        let Some(mesh) = node.mesh() else { continue };
-        let normal_m = Mat3::from_mat4(world).inverse().transpose();
-        let mirrored = Mat3::from_mat4(world).determinant() < 0.0;
-        for prim in mesh.primitives() {
-            if prim.mode() != gltf::mesh::Mode::Triangles {
-                eprintln!("render: {}: skipping a non-triangle primitive", path.display());
-                continue;
-            }
-            let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
-            let Some(positions) = reader.read_positions() else { continue };
-            let positions: Vec<[f32; 3]> = positions.collect();
-            let normals: Option<Vec<[f32; 3]>> = reader.read_normals().map(|n| n.collect());
-            let uvs: Option<Vec<[f32; 2]>> = reader.read_tex_coords(0).map(|t| t.into_f32().collect());
-            let pbr = prim.material().pbr_metallic_roughness();
-            if let Some(info) = pbr.base_color_texture() {
-                if info.tex_coord() != 0 {
-                    eprintln!("render: {}: base-colour texture uses TEXCOORD_{}; sampling TEXCOORD_0", path.display(), info.tex_coord());
-                }
-                let idx = info.texture().source().index();
-                match texture_index {
-                    None => {
-                        texture_index = Some(idx);
-                        let sampler = info.texture().sampler();
-                        scene.wrap = [sampler.wrap_s().into(), sampler.wrap_t().into()];
-                    }
-                    Some(t) if t != idx => eprintln!(
-                        "render: {}: primitives use different base-colour images; rendering all with image {t}",
-                        path.display()
-                    ),
-                    _ => {}
-                }
-                let f = pbr.base_color_factor();
-                scene.base_color = [f[0], f[1], f[2]];
-            } else if texture_index.is_none() {
-                let f = pbr.base_color_factor();
-                scene.base_color = [f[0], f[1], f[2]];
-            }
-            let base = scene.vertices.len() as u32;
-            if uvs.is_none() {
-                scene.has_uvs = false;
-            }
-            if normals.is_none() {
-                any_normals_missing = true;
-            }
-            for (k, p) in positions.iter().enumerate() {
-                let position = world.transform_point3(Vec3::from(*p)).to_array();
-                let normal = normals
-                    .as_ref()
-                    .and_then(|n| n.get(k))
-                    .map(|n| (normal_m * Vec3::from(*n)).normalize_or_zero().to_array())
-                    .unwrap_or([0.0; 3]);
-                // glTF texcoords have t down; ours have v up.
-                let uv = uvs.as_ref().and_then(|t| t.get(k)).map(|t| [t[0], 1.0 - t[1]]).unwrap_or([0.0; 2]);
-                scene.vertices.push(Vertex { position, normal, uv });
-            }
-            let idx: Vec<u32> = match reader.read_indices() {
-                Some(i) => i.into_u32().collect(),
-                None => (0..positions.len() as u32).collect(),
-            };
-            for tri in idx.chunks_exact(3) {
-                if tri.iter().any(|&i| i as usize >= positions.len()) {
-                    return Err(Error::input(path, "primitive has a vertex index out of range"));
-                }
-                let [a, b, c] = [tri[0] + base, tri[1] + base, tri[2] + base];
-                if mirrored {
-                    scene.indices.extend_from_slice(&[a, c, b]);
-                } else {
-                    scene.indices.extend_from_slice(&[a, b, c]);
-                }
-            }
+    for note in &g.notes {
+        eprintln!("render: {}: {note}", path.display());
+    }
+    let raw = &g.raw;
+    let has_uvs = !raw.uv_triangles.is_empty();
+    let f = g.base_colour.factor;
+    let mut scene = Scene {
+        base_color: [f[0], f[1], f[2]],
+        has_uvs,
+        texture: g.base_colour.image.clone(),
+        wrap: [g.base_colour.wrap[0].into(), g.base_colour.wrap[1].into()],
+        ..Default::default()
+    };
+    // One vertex per corner; fill_missing_normals then merges equal (position, normal, uv).
+    for (k, t) in raw.triangles.iter().enumerate() {
+        for c in 0..3 {
+            let p = raw.positions[t[c] as usize];
+            let normal = g.normals.as_ref().map_or([0.0; 3], |n| n[t[c] as usize].as_vec3().to_array());
+            let uv = if has_uvs { raw.uvs[raw.uv_triangles[k][c] as usize].as_vec2().to_array() } else { [0.0; 2] };
+            scene.indices.push(scene.vertices.len() as u32);
+            scene.vertices.push(Vertex { position: p.as_vec3().to_array(), normal, uv });
         }
     }
-    if let Some(t) = texture_index {
-        let img = images.get(t).ok_or_else(|| Error::input(path, "base-colour texture image missing"))?;
-        scene.texture = Some(gltf_image_to_rgba(img).map_err(|m| Error::input(path, m))?);
-    }
-    if any_normals_missing || scene.vertices.iter().any(|v| v.normal == [0.0; 3]) {
-        fill_missing_normals(&mut scene);
-    }
+    fill_missing_normals(&mut scene);
     scene.check(path)
-}
-
-fn gltf_image_to_rgba(img: &gltf::image::Data) -> std::result::Result<Image, String> {
-    use gltf::image::Format;
-    let (w, h) = (img.width, img.height);
-    let px = &img.pixels;
-    let n = (w * h) as usize;
-    let rgba: Vec<u8> = match img.format {
-        Format::R8G8B8A8 => px.clone(),
-        Format::R8G8B8 => px.chunks_exact(3).flat_map(|c| [c[0], c[1], c[2], 255]).collect(),
-        Format::R8G8 => px.chunks_exact(2).flat_map(|c| [c[0], c[0], c[0], c[1]]).collect(),
-        Format::R8 => px.iter().flat_map(|&c| [c, c, c, 255]).collect(),
-        Format::R16G16B16A16 => px.chunks_exact(8).flat_map(|c| [c[1], c[3], c[5], c[7]]).collect(),
-        Format::R16G16B16 => px.chunks_exact(6).flat_map(|c| [c[1], c[3], c[5], 255]).collect(),
-        other => return Err(format!("unsupported base-colour image format {other:?}")),
-    };
-    if rgba.len() != n * 4 {
-        return Err("base-colour image has the wrong size".into());
-    }
-    Image::from_raw(w, h, rgba).ok_or_else(|| "base-colour image has the wrong size".into())
 }
 
 /// Load an OBJ through the shared mesh loader (welded, cleaned, UVs per corner).

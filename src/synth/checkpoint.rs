@@ -45,7 +45,8 @@ impl Checkpoint {
         meta.insert("step".to_string(), self.step.to_string());
         meta.insert("adam_t".to_string(), self.adam.t.to_string());
         meta.insert("fingerprint".to_string(), self.fingerprint.clone());
-        safetensors::serialize(views, Some(meta)).map_err(|e| Error::Internal(format!("checkpoint: {e}")))
+        let bytes = safetensors::serialize(views, Some(meta)).map_err(|e| Error::Internal(format!("checkpoint: {e}")))?;
+        Ok(sorted_metadata(bytes))
     }
 
     pub fn read(path: &Path) -> Result<Checkpoint> {
@@ -84,5 +85,51 @@ impl Checkpoint {
         adam.t = num("adam_t")?;
         let fingerprint = meta.get("fingerprint").cloned().ok_or_else(|| bad("missing fingerprint".into()))?;
         Ok(Checkpoint { step, texels, adam, losses, fingerprint })
+    }
+}
+
+/// The same safetensors bytes with `__metadata__`'s keys in sorted order. `safetensors::serialize`
+/// takes the metadata as a `HashMap` and writes it in that map's (per-process random) order, so
+/// two identical runs gave different checkpoint bytes; the tensors' entries are already in a
+/// fixed order. The header keeps its length (same keys and values), so offsets stay valid.
+fn sorted_metadata(mut bytes: Vec<u8>) -> Vec<u8> {
+    use std::collections::BTreeMap;
+    let Some(n) = bytes.get(..8).map(|b| u64::from_le_bytes(b.try_into().unwrap()) as usize) else { return bytes };
+    let Some(header) = bytes.get(8..8 + n) else { return bytes };
+    let Ok(mut top) = serde_json::from_slice::<BTreeMap<String, serde_json::Value>>(header) else { return bytes };
+    if let Some(serde_json::Value::Object(m)) = top.get("__metadata__") {
+        let sorted: BTreeMap<String, serde_json::Value> = m.clone().into_iter().collect();
+        top.insert("__metadata__".into(), serde_json::to_value(sorted).unwrap_or_default());
+    }
+    // Tensor entries and metadata, each written with sorted keys.
+    let mut text = String::from("{");
+    for (i, (k, v)) in top.iter().enumerate() {
+        if i > 0 {
+            text.push(',');
+        }
+        text.push_str(&serde_json::to_string(k).unwrap_or_default());
+        text.push(':');
+        text.push_str(&canonical(v));
+    }
+    text.push('}');
+    if text.len() > n {
+        return bytes;
+    }
+    let mut padded = text.into_bytes();
+    padded.resize(n, b' ');
+    bytes[8..8 + n].copy_from_slice(&padded);
+    bytes
+}
+
+/// Compact JSON with object keys sorted, whatever serde_json's map order.
+fn canonical(v: &serde_json::Value) -> String {
+    match v {
+        serde_json::Value::Object(m) => {
+            let sorted: std::collections::BTreeMap<&String, &serde_json::Value> = m.iter().collect();
+            let parts: Vec<String> = sorted.iter().map(|(k, v)| format!("{}:{}", serde_json::to_string(k).unwrap_or_default(), canonical(v))).collect();
+            format!("{{{}}}", parts.join(","))
+        }
+        serde_json::Value::Array(a) => format!("[{}]", a.iter().map(canonical).collect::<Vec<_>>().join(",")),
+        other => other.to_string(),
     }
 }

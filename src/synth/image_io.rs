@@ -20,12 +20,7 @@ pub fn load_style(path: &Path, scale: f64) -> Result<Rgb> {
     if !(scale.is_finite() && scale > 0.0) {
         return Err(Error::input(path, format!("--style-scale must be positive, got {scale}")));
     }
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    let img = image::ImageReader::new(std::io::Cursor::new(bytes))
-        .with_guessed_format()
-        .map_err(|e| Error::input(path, format!("cannot read image: {e}")))?
-        .decode()
-        .map_err(|e| Error::input(path, format!("cannot decode image: {e}")))?;
+    let img = crate::bounded_image::decode(path, &crate::limits::Limits::from_env()?)?;
     let img = if scale != 1.0 {
         let w = ((img.width() as f64 * scale).round() as u32).max(1);
         let h = ((img.height() as f64 * scale).round() as u32).max(1);

@@ -109,6 +109,18 @@ impl Outcome {
     }
 }
 
+/// A loss that stops being finite comes from weights whose values overflow f32 arithmetic (the
+/// style is clamped to [0,1], the texels start in [0,0.2]): the weights file's fault, exit 2.
+fn non_finite_loss_is_the_weights(e: Error, weights: &Path) -> Error {
+    match e {
+        Error::Internal(m) if m.starts_with("loss became") => Error::input(
+            weights,
+            format!("{m}: the weights overflow single precision (values far outside a trained network's range?)"),
+        ),
+        other => other,
+    }
+}
+
 /// The style image as the 2D network's domain and input, checked against what the chosen
 /// layers need (each pooling halves it; the deepest chosen layer needs at least one pixel).
 pub fn style_targets(net: &Network, style: &Path, scale: f64) -> Result<Vec<Gram>> {
@@ -186,6 +198,7 @@ fn fingerprint(opts: &Options, pre: &Precompute, layers: &[String]) -> Result<St
 /// every output written atomically.
 pub fn run(opts: &Options) -> Result<Outcome> {
     let start = Instant::now();
+    crate::cli::require_utf8("--out", &opts.out)?;
     let pre = Precompute::open(&opts.precompute)?;
     let tables = pre.tables();
     let vgg = Vgg::load(&opts.weights)?;
@@ -225,6 +238,7 @@ pub fn run(opts: &Options) -> Result<Outcome> {
     } else {
         Checkpoint { step: 0, texels: initial_texels(n, opts.seed), adam: Adam::new(n * 3), losses: Vec::new(), fingerprint: print }
     };
+    let created_out = !opts.out.exists();
     std::fs::create_dir_all(&opts.out).map_err(|e| Error::io(&opts.out, e))?;
 
     let mut engine = CpuEngine::new(&net, Domain::Surface(tables.clone()))?;
@@ -244,6 +258,14 @@ pub fn run(opts: &Options) -> Result<Outcome> {
             atomic::write_bytes(&ckpt_path, &s.to_bytes()?)?;
         }
         Ok(())
+    })
+    .map_err(|e| {
+        // A failed loop leaves no empty output directory it created (remove_dir removes only
+        // an empty one: a checkpoint already written stays).
+        if created_out {
+            let _ = std::fs::remove_dir(&opts.out);
+        }
+        non_finite_loss_is_the_weights(e, &opts.weights)
     })?;
     let loop_seconds = loop_start.elapsed().as_secs_f64();
     bar.finish_and_clear();

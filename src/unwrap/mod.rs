@@ -17,6 +17,7 @@
 pub mod atlas;
 pub mod entry;
 mod ffi;
+pub mod guard;
 pub mod pack;
 pub mod report;
 
@@ -30,7 +31,7 @@ use std::time::Instant;
 
 /// Version of the unwrap entry's content; part of every key. Bump when the output of the same
 /// input and options changes (loader rules, xatlas options, packing search, file layout).
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 
 /// The stage name in the cache.
 pub const STAGE: &str = "unwrap";
@@ -262,6 +263,7 @@ pub fn build_report(key: &str, input: &Path, load: &LoadReport, u: &Unwrapped, o
 pub fn run(input: &Path, options: &UnwrapOptions, cache_root: &Path) -> Result<Outcome> {
     let t_start = Instant::now();
     options.validate()?;
+    crate::cli::require_utf8("--cache-dir", cache_root)?;
     if !input.is_file() {
         let why = if input.exists() { "not a regular file" } else { "no such file" };
         return Err(Error::input(input, format!("cannot read mesh: {why}")));
@@ -307,7 +309,8 @@ fn produce(
     for note in &load.notes {
         eprintln!("unwrap: {}: {note}", input.display());
     }
-    let u = unwrap_mesh(&mesh, options)?;
+    guard::check_scale(&mesh, input)?;
+    let u = unwrap_mesh(&mesh, options).map_err(|e| guard::name_input(e, input))?;
     let report = build_report(&key, input, &load, &u, options);
     if !report.packing.ok() {
         return Err(Error::Internal(format!("packing check failed: {:?}", report.packing)));

@@ -326,7 +326,12 @@ pub fn pack(mesh: &Mesh, charts: &[Chart], n: u32, pad: u32) -> Result<Packing> 
         hi = lo;
         lo *= 0.7;
         if tries > 40 {
-            return Err(Error::Internal(format!("{} charts do not fit a {n}² atlas with padding {pad}", charts.len())));
+            // The input's fault (too many charts for the resolution), reported against the
+            // option; unwrap's run names the input file.
+            return Err(Error::input(
+                "--resolution",
+                format!("{} charts do not fit a {n}² atlas with padding {pad}; use a larger --resolution (e.g. {})", charts.len(), n * 2),
+            ));
         }
     }
     while hi / lo > 1.005 {

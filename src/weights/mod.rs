@@ -312,11 +312,19 @@ fn sniff(path: &Path) -> Result<SourceFormat> {
     }
     let head = &head[..n];
     let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
-    if head.starts_with(b"PK\x03\x04") || head.first() == Some(&0x80) {
-        return Ok(SourceFormat::Torch);
-    }
+    // safetensors first: its 8-byte header length can begin with any byte, 0x80 (a pickle
+    // PROTO opcode) included, so the length must be checked as a length: below the file size,
+    // with the JSON header starting right after it.
+    let file_len = f.metadata().map(|m| m.len()).unwrap_or(0);
     if head.len() >= 9 && head[8] == b'{' {
-        return Ok(SourceFormat::Safetensors);
+        let header_len = u64::from_le_bytes(head[..8].try_into().unwrap_or([0; 8]));
+        if header_len >= 2 && header_len.saturating_add(8) <= file_len {
+            return Ok(SourceFormat::Safetensors);
+        }
+    }
+    // A zip (PyTorch ≥ 1.6) or a bare pickle: PROTO opcode 0x80 and a protocol number 2..=5.
+    if head.starts_with(b"PK\x03\x04") || (head.len() >= 2 && head[0] == 0x80 && (2..=5).contains(&head[1])) {
+        return Ok(SourceFormat::Torch);
     }
     if head.starts_with(b"\x89HDF\r\n\x1a\n") {
         return Ok(SourceFormat::Keras);

@@ -4,7 +4,8 @@
 //! PyTorch's layout) and `block{B}_conv{C}.bias` (F32, `[out]`), B = 1..5, C = 1..n(B), stored
 //! in network order. Metadata (`__metadata__`, all strings): `format` = `surftex-vgg`,
 //! `format_version` = `1`, `architecture` (`vgg16`|`vgg19`), `preprocessing`
-//! (`caffe-bgr`|`torch-rgb`), `source`, `license`. See `docs/weights.md`.
+//! (`caffe-bgr`|`torch-rgb`), `source`, `license`, `tensors_blake3` (BLAKE3 of the data
+//! section, verified on load). See `docs/weights.md`.
 
 use super::{stack, Arch, Preprocessing, Vgg, Widths};
 use crate::error::{Error, Result};
@@ -13,6 +14,9 @@ use std::path::{Path, PathBuf};
 
 pub const FORMAT: &str = "surftex-vgg";
 pub const FORMAT_VERSION: &str = "1";
+/// Metadata key of the BLAKE3 (hex) of the data section (all bytes after the header). Files
+/// written before it existed have none: they are read, with a note that they are unverified.
+pub const DATA_HASH_KEY: &str = "tensors_blake3";
 
 /// Write `vgg` to `dst` atomically. The bytes are a function of `vgg` alone (fixed header key
 /// order, network-order data), so a pinned hash catches any drift. We write the header ourselves
@@ -20,6 +24,14 @@ pub const FORMAT_VERSION: &str = "1";
 /// run to run; the result is read back with the `safetensors` crate in the tests.
 pub fn write(dst: &Path, vgg: &Vgg) -> Result<PathBuf> {
     let mut header = String::from("{\"__metadata__\":{");
+    // The integrity hash of the data section (every tensor's bytes in file order), checked on
+    // every load: a bit flip in the weights is refused instead of silently changing the result.
+    let mut data_hash = blake3::Hasher::new();
+    for layer in vgg.layers() {
+        data_hash.update(bytemuck::cast_slice(&to_le(&layer.weight)));
+        data_hash.update(bytemuck::cast_slice(&to_le(&layer.bias)));
+    }
+    let data_hash = data_hash.finalize().to_hex().to_string();
     let meta = [
         ("architecture", vgg.arch.name()),
         ("format", FORMAT),
@@ -27,6 +39,7 @@ pub fn write(dst: &Path, vgg: &Vgg) -> Result<PathBuf> {
         ("license", vgg.license.as_str()),
         ("preprocessing", vgg.preprocessing.name()),
         ("source", vgg.source.as_str()),
+        (DATA_HASH_KEY, data_hash.as_str()),
     ];
     for (i, (k, v)) in meta.iter().enumerate() {
         if i > 0 {
@@ -103,6 +116,7 @@ pub fn read(path: &Path, widths: Widths) -> Result<Vgg> {
             format!("surftex weights format version {:?}, this build reads {FORMAT_VERSION}", get("format_version").unwrap_or("?")),
         ));
     }
+    verify_data_hash(path, &map, get(DATA_HASH_KEY))?;
     let arch_meta = get("architecture").and_then(Arch::parse).ok_or_else(|| {
         Error::input(path, format!("metadata architecture {:?} is not vgg16 or vgg19", get("architecture").unwrap_or("(missing)")))
     })?;
@@ -206,4 +220,20 @@ pub(crate) fn f32s(bytes: &[u8]) -> Vec<f32> {
     } else {
         bytes.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()
     }
+}
+
+/// Check the data section against the metadata's hash (see [`DATA_HASH_KEY`]).
+fn verify_data_hash(path: &Path, bytes: &[u8], want: Option<&str>) -> Result<()> {
+    let Some(want) = want else {
+        eprintln!("weights: {}: no {DATA_HASH_KEY} in the metadata (written by an older surftex); integrity not verified", path.display());
+        return Ok(());
+    };
+    let n = bytes.get(..8).map_or(0, |b| u64::from_le_bytes(b.try_into().unwrap_or([0; 8])) as usize);
+    let data = bytes.get(8usize.saturating_add(n)..).unwrap_or(&[]);
+    let mut h = blake3::Hasher::new();
+    h.update_rayon(data);
+    if h.finalize().to_hex().as_str() != want {
+        return Err(Error::input(path, format!("damaged weights: the tensor data's BLAKE3 differs from the metadata's {DATA_HASH_KEY}")));
+    }
+    Ok(())
 }
