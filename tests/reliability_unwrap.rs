@@ -39,7 +39,7 @@ fn duplicate_faces_are_removed() {
     let tmp = tempfile::tempdir().unwrap();
     let mut s = String::from("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 4\n");
     for k in 0..30_000 {
-        // Every rotation and both windings of one triangle.
+        // Two rotations of one triangle and its opposite winding (another face, kept once).
         s.push_str(["f 1 2 3\n", "f 2 3 1\n", "f 3 2 1\n"][k % 3]);
     }
     let mesh = tmp.path().join("copies.obj");
@@ -47,9 +47,9 @@ fn duplicate_faces_are_removed() {
     let r = unwrap_bin(&mesh, "64", &tmp.path().join("cache"), &[]);
     assert_eq!(r.code, 0, "{}", r.stderr);
     let j: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
-    assert_eq!(j["faces"], 2);
+    assert_eq!(j["faces"], 3);
     let report: serde_json::Value = serde_json::from_slice(&std::fs::read(j["report"].as_str().unwrap()).unwrap()).unwrap();
-    assert_eq!(report["load"]["duplicate_faces"], 29_999);
+    assert_eq!(report["load"]["duplicate_faces"], 29_998);
 }
 
 #[test]

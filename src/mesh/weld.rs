@@ -12,9 +12,10 @@
 //! vertex, and *zero-area* when `|(b−a)×(c−a)| ≤ 1e-12·L²` with `L` its longest edge, i.e. its
 //! height is below 1e-12 of its longest edge (a scale-free test: collinear corners computed in
 //! floating point rarely give an exact zero). Neither has a tangent plane or a UV footprint.
-//! A *duplicate* face has the same three welded vertices as an earlier kept face (in either
-//! winding); only the first is kept (copies add nothing to the surface, and thousands of them
-//! made xatlas run for minutes).
+//! A *duplicate* face has the same three welded vertices in the same winding (any rotation) as
+//! an earlier kept face; only the first is kept (copies add nothing to the surface, and
+//! thousands of them made xatlas run for minutes). The opposite winding is another face (the
+//! back of a two-sided sheet) and is kept.
 //!
 //! **Scale.** Coordinates are kept as they are (no normalisation): later stages work in the
 //! input's own units, and every length they derive (texel size) is relative.
@@ -49,7 +50,7 @@ pub struct LoadReport {
     pub degenerate_faces: usize,
     /// Faces dropped because their area is zero (relative test, see the module docs).
     pub zero_area_faces: usize,
-    /// Faces dropped because an earlier face has the same three vertices (either winding).
+    /// Faces dropped because an earlier face has the same three vertices in the same winding.
     #[serde(default)]
     pub duplicate_faces: usize,
     /// Vertices no kept face refers to.
@@ -159,9 +160,10 @@ pub fn clean(raw: RawMesh, path: &Path) -> Result<(Mesh, LoadReport)> {
             report.zero_area_faces += 1;
             continue;
         }
-        let mut sorted = w;
-        sorted.sort_unstable();
-        if !seen.insert(sorted) {
+        // Rotated to start at the smallest index: the same key for every rotation of one
+        // winding, another for the opposite winding.
+        let r = (0..3).min_by_key(|&k| w[k]).unwrap_or(0);
+        if !seen.insert([w[r], w[(r + 1) % 3], w[(r + 2) % 3]]) {
             report.duplicate_faces += 1;
             continue;
         }
