@@ -3,7 +3,8 @@
 WEIGHTS_DIR ?= cache/weights
 WEIGHTS_INSPECT := $(or $(CARGO_TARGET_DIR),target)/release/inspect
 # BLAKE3 of the native file `make weights` writes; any drift in the source or importer fails it.
-WEIGHTS_VGG16_BLAKE3 := 72f704aae12676af0b55024b3da750ece0278745f765ba526e35b8f7df973cef
+# (Since issue 14 the file carries `tensors_blake3`; an older file without it still loads.)
+WEIGHTS_VGG16_BLAKE3 := 082c172d6b90fbee75264f4ef2ab4a069aa556e30c3692f2b60de312adc45ee4
 
 .PHONY: weights
 weights:

@@ -183,6 +183,7 @@ pub fn describe(path: &Path) -> Result<serde_json::Value> {
         "license": vgg.license,
         "bytes": bytes,
         "blake3": hash,
+        "integrity": if native::has_data_hash(path)? { "verified (tensors_blake3)" } else { "unverified: no tensors_blake3 in the metadata (written by an older surftex; re-import to add it)" },
         "layers": layers,
     }))
 }

@@ -224,10 +224,9 @@ pub(crate) fn f32s(bytes: &[u8]) -> Vec<f32> {
 
 /// Check the data section against the metadata's hash (see [`DATA_HASH_KEY`]).
 fn verify_data_hash(path: &Path, bytes: &[u8], want: Option<&str>) -> Result<()> {
-    let Some(want) = want else {
-        eprintln!("weights: {}: no {DATA_HASH_KEY} in the metadata (written by an older surftex); integrity not verified", path.display());
-        return Ok(());
-    };
+    // Files without the hash are accepted; `inspect` says they are unverified (a line on every
+    // synth run's stderr would break its one-line error contract for no new information).
+    let Some(want) = want else { return Ok(()) };
     let n = bytes.get(..8).map_or(0, |b| u64::from_le_bytes(b.try_into().unwrap_or([0; 8])) as usize);
     let data = bytes.get(8usize.saturating_add(n)..).unwrap_or(&[]);
     let mut h = blake3::Hasher::new();
@@ -236,4 +235,14 @@ fn verify_data_hash(path: &Path, bytes: &[u8], want: Option<&str>) -> Result<()>
         return Err(Error::input(path, format!("damaged weights: the tensor data's BLAKE3 differs from the metadata's {DATA_HASH_KEY}")));
     }
     Ok(())
+}
+
+/// Whether a native file carries the data hash that [`read`] verifies (`inspect` reports it).
+pub fn has_data_hash(path: &Path) -> Result<bool> {
+    let file = std::fs::File::open(path).map_err(|e| Error::input(path, format!("cannot open: {e}")))?;
+    // SAFETY: read-only map, only the header is read (see `read`).
+    let map = unsafe { memmap2::Mmap::map(&file) }.map_err(|e| Error::io(path, e))?;
+    let (_, header) = safetensors::SafeTensors::read_metadata(&map)
+        .map_err(|e| Error::input(path, format!("not a valid safetensors file: {e}")))?;
+    Ok(header.metadata().as_ref().is_some_and(|m| m.contains_key(DATA_HASH_KEY)))
 }
