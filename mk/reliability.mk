@@ -2,7 +2,7 @@
 #
 #   make bench-invariants          check cost on bunny 1024² next to one synth step (one JSON line)
 #   make fuzz FUZZ_SECONDS=600     every reader's mutation loop for FUZZ_SECONDS each
-#                                  (FUZZ_READERS picks some: obj gltf render tables tables_raw weights style)
+#                                  (FUZZ_READERS picks some: obj gltf render tables tables_raw safetensors onnx pickle style)
 .PHONY: bench-invariants fuzz
 INVARIANTS_RES ?= 1024
 bench-invariants: build
@@ -13,9 +13,13 @@ bench-invariants: build
 	$(CARGO) bench -q --bench invariants -- "$$path" $(WEIGHTS) 3
 
 FUZZ_SECONDS ?= 60
-FUZZ_READERS ?= obj gltf render tables tables_raw weights style
+FUZZ_READERS ?= obj gltf render tables tables_raw safetensors onnx pickle style
+# Each reader runs in its own process under a 2 GB address-space cap (ulimit -v); an input
+# over 10 s fails the loop. One JSON line per reader (inputs, read, refused, seed).
+FUZZ_MEMORY_KB ?= 2097152
 fuzz:
-	@for r in $(FUZZ_READERS); do \
-	  SURFTEX_FUZZ_READER=$$r SURFTEX_FUZZ_SECONDS=$(FUZZ_SECONDS) \
-	    $(CARGO) test --release --test reliability_fuzz -- --ignored --nocapture fuzz_for_seconds || exit 1; \
+	$(CARGO) test --release --test reliability_fuzz --no-run
+	@for r in $(FUZZ_READERS); do echo "fuzz: $$r for $(FUZZ_SECONDS) s" >&2; \
+	  ( ulimit -v $(FUZZ_MEMORY_KB); SURFTEX_FUZZ_READER=$$r SURFTEX_FUZZ_SECONDS=$(FUZZ_SECONDS) RAYON_NUM_THREADS=1 \
+	    $(CARGO) test -q --release --test reliability_fuzz -- --ignored --nocapture fuzz_for_seconds ) | grep '^{' || exit 1; \
 	done

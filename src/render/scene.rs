@@ -102,10 +102,16 @@ impl Scene {
 pub fn load_gltf(path: &Path) -> Result<Scene> {
     let bytes = std::fs::read(path).map_err(|e| Error::input(path, format!("cannot read glTF: {e}")))?;
     let base = path.parent().map(|p| if p.as_os_str().is_empty() { Path::new(".") } else { p });
+    gltf_from_bytes(&bytes, path, base)
+}
+
+/// [`load_gltf`] on bytes already read (`path` names them in errors; `base` resolves external
+/// buffers and images). What the fuzz tests call.
+pub fn gltf_from_bytes(bytes: &[u8], path: &Path, base: Option<&Path>) -> Result<Scene> {
     let limits = crate::limits::Limits::from_env()?;
     // Third-party code fed untrusted bytes: a panic left inside it is a malformed file to us
     // (the reader validates first; this is the last resort, as for the mesh loaders).
-    let read = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| crate::mesh::gltf::read(&bytes, path, base, &limits, true)));
+    let read = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| crate::mesh::gltf::read(bytes, path, base, &limits, true)));
     let g = match read {
         Ok(r) => r?,
         Err(_) => return Err(Error::input(path, "malformed glTF file (the parser gave up)")),

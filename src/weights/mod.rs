@@ -220,7 +220,20 @@ pub(crate) struct Imported {
 
 /// [`import`] with every option.
 pub fn import_with(src: &Path, dst: &Path, opts: &ImportOptions) -> Result<serde_json::Value> {
-    let imported = match sniff(src)? {
+    let imported = read_imported(src)?;
+    import_read(src, dst, opts, imported)
+}
+
+/// Read and check weights in any importable format, writing nothing: the architecture and the
+/// number of conv layers that [`import_with`] would write (a dry run; the fuzz tests use it).
+pub fn check_importable(src: &Path, widths: Widths) -> Result<(Arch, usize)> {
+    let imported = read_imported(src)?;
+    let (arch, blocks) = stack::assemble(src, imported.blocks, widths)?;
+    Ok((arch, blocks.iter().map(|b| b.len()).sum()))
+}
+
+fn read_imported(src: &Path) -> Result<Imported> {
+    Ok(match sniff(src)? {
         SourceFormat::Onnx => onnx::read(src)?,
         SourceFormat::Torch => torch::read(src)?,
         SourceFormat::Keras => keras::read(src)?,
@@ -234,7 +247,10 @@ pub fn import_with(src: &Path, dst: &Path, opts: &ImportOptions) -> Result<serde
         SourceFormat::Unknown(what) => {
             return Err(Error::input(src, format!("cannot import weights from {what}")));
         }
-    };
+    })
+}
+
+fn import_read(src: &Path, dst: &Path, opts: &ImportOptions, imported: Imported) -> Result<serde_json::Value> {
     let (arch, blocks) = stack::assemble(src, imported.blocks, opts.widths)?;
     if let Some(want) = opts.arch {
         if want != arch {
