@@ -35,9 +35,11 @@ pub struct Limits {
 }
 
 impl Limits {
-    pub const FACES: Limit = Limit { name: "faces", env: "SURFTEX_MAX_FACES", default: 2_000_000 };
-    pub const VERTICES: Limit = Limit { name: "vertices", env: "SURFTEX_MAX_VERTICES", default: 6_000_000 };
-    pub const INSTANCES: Limit = Limit { name: "instances", env: "SURFTEX_MAX_INSTANCES", default: 10_000 };
+    /// xatlas needs about 10 kB per face: 500k faces stay within a few GB (a 1M-face file
+    /// reached 10 GB and crashed).
+    pub const FACES: Limit = Limit { name: "faces", env: "SURFTEX_MAX_FACES", default: 500_000 };
+    pub const VERTICES: Limit = Limit { name: "vertices", env: "SURFTEX_MAX_VERTICES", default: 1_500_000 };
+    pub const INSTANCES: Limit = Limit { name: "instances", env: "SURFTEX_MAX_INSTANCES", default: 4096 };
     pub const NODE_DEPTH: Limit = Limit { name: "node depth", env: "SURFTEX_MAX_NODE_DEPTH", default: 256 };
     pub const IMAGE_PIXELS: Limit = Limit { name: "image pixels", env: "SURFTEX_MAX_IMAGE_PIXELS", default: 4096 * 4096 };
     pub const STYLE_BYTES: Limit = Limit { name: "style file size", env: "SURFTEX_MAX_STYLE_BYTES", default: 256 << 20 };

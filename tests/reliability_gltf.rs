@@ -79,3 +79,53 @@ fn unwrap_binary_exits_2_on_malformed_glbs() {
         assert_eq!(err.lines().count(), 1, "{err}");
     }
 }
+
+#[test]
+fn a_small_glb_instancing_a_mesh_a_thousand_times_is_refused_by_the_face_limit() {
+    // 1,000 triangles instanced by 1,000 nodes: 1M faces after flattening, from ~70 KB.
+    let tris = 1000u32;
+    let mut bin = Vec::new();
+    for k in 0..tris {
+        let x = k as f32;
+        for p in [[x, 0.0, 0.0], [x + 1.0, 0.0, 0.0], [x, 1.0, 0.0]] {
+            for c in p {
+                bin.extend_from_slice(&f32::to_le_bytes(c));
+            }
+        }
+    }
+    let nodes: Vec<serde_json::Value> = (0..1000).map(|i| serde_json::json!({"mesh": 0, "translation": [0.0, 0.0, i as f64]})).collect();
+    let doc = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "scene": 0,
+        "scenes": [{"nodes": (0..1000).collect::<Vec<_>>()}],
+        "nodes": nodes,
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+        "buffers": [{"byteLength": bin.len()}],
+        "bufferViews": [{"buffer": 0, "byteLength": bin.len()}],
+        "accessors": [{"bufferView": 0, "componentType": 5126, "count": tris * 3, "type": "VEC3",
+                       "min": [0.0, 0.0, 0.0], "max": [1000.0, 1.0, 0.0]}],
+    });
+    let mut json = serde_json::to_vec(&doc).unwrap();
+    while json.len() % 4 != 0 {
+        json.push(b' ');
+    }
+    let mut glb = Vec::new();
+    glb.extend_from_slice(b"glTF");
+    glb.extend_from_slice(&2u32.to_le_bytes());
+    glb.extend_from_slice(&((28 + json.len() + bin.len()) as u32).to_le_bytes());
+    glb.extend_from_slice(&(json.len() as u32).to_le_bytes());
+    glb.extend_from_slice(b"JSON");
+    glb.extend_from_slice(&json);
+    glb.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+    glb.extend_from_slice(b"BIN\0");
+    glb.extend_from_slice(&bin);
+    assert!(glb.len() < 150_000);
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("thousand.glb");
+    std::fs::write(&path, &glb).unwrap();
+    for e in [surftex::mesh::load(&path).unwrap_err(), surftex::render::scene::load_gltf(&path).unwrap_err()] {
+        assert_eq!(e.exit_code(), 2);
+        let m = e.to_string();
+        assert!(m.contains("thousand.glb") && m.contains("faces limit") && m.contains("SURFTEX_MAX_FACES"), "{m}");
+    }
+}
