@@ -20,6 +20,10 @@ FUZZ_MEMORY_KB ?= 2097152
 fuzz:
 	$(CARGO) test --release --test reliability_fuzz --no-run
 	@for r in $(FUZZ_READERS); do echo "fuzz: $$r for $(FUZZ_SECONDS) s" >&2; \
+	  last=$$(mktemp -p /dev/shm 2>/dev/null || mktemp); \
 	  ( ulimit -v $(FUZZ_MEMORY_KB); SURFTEX_FUZZ_READER=$$r SURFTEX_FUZZ_SECONDS=$(FUZZ_SECONDS) RAYON_NUM_THREADS=1 \
-	    $(CARGO) test -q --release --test reliability_fuzz -- --ignored --nocapture fuzz_for_seconds ) | grep '^{' || exit 1; \
+	    SURFTEX_FUZZ_LAST=$$last $(CARGO) test -q --release --test reliability_fuzz -- --ignored --nocapture fuzz_for_seconds ) \
+	    | grep '^{' || { mkdir -p tests/fuzz_corpus/$$r; cp $$last tests/fuzz_corpus/$$r/crash-last-$$(date +%s); \
+	                     echo "fuzz: $$r failed; its last input is in tests/fuzz_corpus/$$r/" >&2; rm -f $$last; exit 1; }; \
+	  rm -f $$last; \
 	done

@@ -142,6 +142,7 @@ fn fuzz(r: &Reader, cases: usize, deadline: Option<Instant>, seed: u64) -> (usiz
     }
     let mut rng = Rng(seed ^ 0x9E37_79B9_7F4A_7C15);
     let started = Instant::now();
+    let last = std::env::var_os("SURFTEX_FUZZ_LAST").map(PathBuf::from);
     let (mut n, mut ok, mut refused) = (0, 0, 0);
     loop {
         if deadline.map_or(n >= cases, |d| Instant::now() >= d) {
@@ -160,6 +161,11 @@ fn fuzz(r: &Reader, cases: usize, deadline: Option<Instant>, seed: u64) -> (usiz
         }
         if let Some(f) = r.fixup {
             f(&mut input);
+        }
+        // An allocation failure or a stack overflow aborts the process before it can save the
+        // input: with SURFTEX_FUZZ_LAST set (make fuzz), each input is written there first.
+        if let Some(last) = &last {
+            let _ = std::fs::write(last, &input);
         }
         let t = Instant::now();
         let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| (r.run)(&input)));
