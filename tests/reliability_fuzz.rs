@@ -10,8 +10,9 @@
 //! CI (`cargo test`) runs `SURFTEX_FUZZ_CASES` inputs per reader (default 10,000), each test
 //! printing its count. `make fuzz FUZZ_SECONDS=N` runs the ignored `fuzz_for_seconds` per
 //! reader for N seconds each (`SURFTEX_FUZZ_READER`, `SURFTEX_FUZZ_SECONDS`); the Makefile runs
-//! it under `ulimit -v` (2 GB). cargo-fuzz needs a nightly toolchain (`-Z sanitizer`), which this
-//! project does not use, so the loop is hand-rolled over a deterministic generator.
+//! it under `ulimit -v` (2 GB). cargo-fuzz is not installed on the project's machines and needs
+//! nightly flags (`-Z sanitizer`, reachable on stable only through `RUSTC_BOOTSTRAP=1`), so the
+//! loop is hand-rolled over a deterministic generator and runs in the ordinary test harness.
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
