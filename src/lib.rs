@@ -15,10 +15,13 @@
 //! - [`content`], [`ao`]: content textures for style transfer (layout image, textured mesh,
 //!   baked ambient occlusion).
 //! - [`cache`], [`atomic`], [`error`]: content-addressed artifacts, atomic writes, error types.
+//! - [`limits`]: the input size limits (README's table), each raisable by an environment variable.
 
 pub mod atomic;
+pub mod bounded_image;
 pub mod cache;
 pub mod error;
+pub mod limits;
 pub mod mesh;
 pub mod unwrap;
 pub mod precompute;

@@ -22,6 +22,7 @@ pub mod graph;
 pub mod gutter;
 pub mod inspect;
 pub mod input;
+pub mod invariants;
 pub mod pooling;
 pub mod shapes;
 pub mod taps;

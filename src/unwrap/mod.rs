@@ -17,6 +17,7 @@
 pub mod atlas;
 pub mod entry;
 mod ffi;
+pub mod guard;
 pub mod pack;
 pub mod report;
 
@@ -30,7 +31,7 @@ use std::time::Instant;
 
 /// Version of the unwrap entry's content; part of every key. Bump when the output of the same
 /// input and options changes (loader rules, xatlas options, packing search, file layout).
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 
 /// The stage name in the cache.
 pub const STAGE: &str = "unwrap";
@@ -264,6 +265,7 @@ pub fn build_report(key: &str, input: &Path, load: &LoadReport, u: &Unwrapped, o
 pub fn run(input: &Path, options: &UnwrapOptions, cache_root: &Path) -> Result<Outcome> {
     let t_start = Instant::now();
     options.validate()?;
+    crate::cli::require_utf8("--cache-dir", cache_root)?;
     if !input.is_file() {
         let why = if input.exists() { "not a regular file" } else { "no such file" };
         return Err(Error::input(input, format!("cannot read mesh: {why}")));
@@ -290,13 +292,18 @@ fn produce(
 ) -> Result<Outcome> {
     let key = key.to_string();
     if lock.has_all(&ENTRY_FILES) {
-        if let Ok(found) = entry::open_dir(&lock.dir) {
-            if let Ok(report) = entry::read_report(&found) {
+        match entry::open_dir(&lock.dir).and_then(|found| Ok((entry::read_report(&found)?, found))) {
+            Ok((report, found)) => {
                 let timings = Timings { total: t_start.elapsed().as_secs_f64(), ..Default::default() };
                 return Ok(Outcome { entry: found, report, reused: true, timings });
             }
+            // An entry that fails to read back or verify is rebuilt below (its files are
+            // overwritten, entry.json last).
+            Err(e) => {
+                eprintln!("unwrap: {e}; recomputing the entry");
+                let _ = std::fs::remove_file(lock.path("entry.json"));
+            }
         }
-        // An entry that fails to read back is rebuilt below (its files are overwritten).
     }
     let t = Instant::now();
     let (mesh, load) = mesh::load_with_report(input)?;
@@ -304,7 +311,8 @@ fn produce(
     for note in &load.notes {
         eprintln!("unwrap: {}: {note}", input.display());
     }
-    let u = unwrap_mesh(&mesh, options)?;
+    guard::check_scale(&mesh, input)?;
+    let u = unwrap_mesh(&mesh, options).map_err(|e| guard::name_input(e, input))?;
     let report = build_report(&key, input, &load, &u, options);
     if !report.packing.ok() {
         return Err(Error::Internal(format!("packing check failed: {:?}", report.packing)));
@@ -327,6 +335,7 @@ fn produce(
         uvs: u.mesh.uvs.len(),
         charts: u.charts,
         uv_source: u.source,
+        files: entry::manifest(&lock.dir)?,
     };
     let info_json = serde_json::to_vec_pretty(&info).map_err(|e| Error::Internal(e.to_string()))?;
     crate::atomic::write_bytes(lock.path("entry.json"), &info_json).map_err(writable)?;

@@ -184,6 +184,7 @@ pub fn describe(path: &Path) -> Result<serde_json::Value> {
         "license": vgg.license,
         "bytes": bytes,
         "blake3": hash,
+        "integrity": if native::has_data_hash(path)? { "verified (tensors_blake3)" } else { "unverified: no tensors_blake3 in the metadata (written by an older surftex; re-import to add it)" },
         "layers": layers,
     }))
 }
@@ -220,7 +221,20 @@ pub(crate) struct Imported {
 
 /// [`import`] with every option.
 pub fn import_with(src: &Path, dst: &Path, opts: &ImportOptions) -> Result<serde_json::Value> {
-    let imported = match sniff(src)? {
+    let imported = read_imported(src)?;
+    import_read(src, dst, opts, imported)
+}
+
+/// Read and check weights in any importable format, writing nothing: the architecture and the
+/// number of conv layers that [`import_with`] would write (a dry run; the fuzz tests use it).
+pub fn check_importable(src: &Path, widths: Widths) -> Result<(Arch, usize)> {
+    let imported = read_imported(src)?;
+    let (arch, blocks) = stack::assemble(src, imported.blocks, widths)?;
+    Ok((arch, blocks.iter().map(|b| b.len()).sum()))
+}
+
+fn read_imported(src: &Path) -> Result<Imported> {
+    Ok(match sniff(src)? {
         SourceFormat::Onnx => onnx::read(src)?,
         SourceFormat::Torch => torch::read(src)?,
         SourceFormat::Keras => keras::read(src)?,
@@ -234,7 +248,10 @@ pub fn import_with(src: &Path, dst: &Path, opts: &ImportOptions) -> Result<serde
         SourceFormat::Unknown(what) => {
             return Err(Error::input(src, format!("cannot import weights from {what}")));
         }
-    };
+    })
+}
+
+fn import_read(src: &Path, dst: &Path, opts: &ImportOptions, imported: Imported) -> Result<serde_json::Value> {
     let (arch, blocks) = stack::assemble(src, imported.blocks, opts.widths)?;
     if let Some(want) = opts.arch {
         if want != arch {
@@ -313,11 +330,19 @@ fn sniff(path: &Path) -> Result<SourceFormat> {
     }
     let head = &head[..n];
     let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
-    if head.starts_with(b"PK\x03\x04") || head.first() == Some(&0x80) {
-        return Ok(SourceFormat::Torch);
-    }
+    // safetensors first: its 8-byte header length can begin with any byte, 0x80 (a pickle
+    // PROTO opcode) included, so the length must be checked as a length: below the file size,
+    // with the JSON header starting right after it.
+    let file_len = f.metadata().map(|m| m.len()).unwrap_or(0);
     if head.len() >= 9 && head[8] == b'{' {
-        return Ok(SourceFormat::Safetensors);
+        let header_len = u64::from_le_bytes(head[..8].try_into().unwrap_or([0; 8]));
+        if header_len >= 2 && header_len.saturating_add(8) <= file_len {
+            return Ok(SourceFormat::Safetensors);
+        }
+    }
+    // A zip (PyTorch ≥ 1.6) or a bare pickle: PROTO opcode 0x80 and a protocol number 2..=5.
+    if head.starts_with(b"PK\x03\x04") || (head.len() >= 2 && head[0] == 0x80 && (2..=5).contains(&head[1])) {
+        return Ok(SourceFormat::Torch);
     }
     if head.starts_with(b"\x89HDF\r\n\x1a\n") {
         return Ok(SourceFormat::Keras);
