@@ -32,7 +32,7 @@ fn median(mut t: Vec<f64>) -> f64 {
 /// Median (wall, CPU) seconds per step.
 fn median_step(engine: &mut dyn Engine, targets: &[Gram], steps: usize) -> (f64, f64) {
     let n = engine.locations();
-    let mut state = Checkpoint { step: 0, texels: initial_texels(n, 0), adam: Adam::new(n * 3), losses: vec![], fingerprint: String::new() };
+    let mut state = Checkpoint { step: 0, texels: initial_texels(n, 0), adam: Adam::new(n * 3), losses: vec![], fingerprint: String::new(), scale: 0 };
     let (mut times, mut cpu) = (Vec::new(), Vec::new());
     let (mut last, mut last_cpu) = (Instant::now(), cpu_seconds());
     optimize(engine, targets, &mut state, steps + 1, 0.1, &[], |_| {
@@ -87,7 +87,7 @@ fn main() {
             let run = |engine: &mut dyn Engine| {
                 let m = engine.locations();
                 let mut state =
-                    Checkpoint { step: 0, texels: initial_texels(m, 0), adam: Adam::new(m * 3), losses: vec![], fingerprint: String::new() };
+                    Checkpoint { step: 0, texels: initial_texels(m, 0), adam: Adam::new(m * 3), losses: vec![], fingerprint: String::new(), scale: 0 };
                 optimize(engine, &targets, &mut state, steps, 0.1, &[200, 400], |_| Ok(())).unwrap();
                 let g = engine.grams(&state.texels).unwrap();
                 g.iter().zip(&targets).map(|(a, b)| a.mse(b)).sum::<f64>() / targets.len() as f64

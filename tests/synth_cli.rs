@@ -60,7 +60,7 @@ fn outputs_resume_and_thread_count_independence() {
     assert_eq!((png.width(), png.height()), (64, 64));
     let csv = std::fs::read_to_string(a.join("loss.csv")).unwrap();
     let rows: Vec<&str> = csv.lines().collect();
-    assert_eq!(rows[0], "step,loss");
+    assert_eq!(rows[0], "step,loss,scale");
     assert_eq!(rows.len(), 7);
     assert!(gltf::Gltf::from_slice(&std::fs::read(a.join("mesh.glb")).unwrap()).is_ok());
 

@@ -19,6 +19,10 @@ pub struct Checkpoint {
     pub losses: Vec<f64>,
     /// Hash of the inputs and settings that must match to resume.
     pub fingerprint: String,
+    /// The scale (0 = coarsest) of a coarse-to-fine run the texels belong to; 0 for a
+    /// single-scale run. At a scale's last step the texels are still that scale's: the
+    /// transfer to the next one is redone on resume (it is deterministic).
+    pub scale: usize,
 }
 
 fn f32_bytes(v: &[f32]) -> &[u8] {
@@ -26,6 +30,12 @@ fn f32_bytes(v: &[f32]) -> &[u8] {
 }
 
 impl Checkpoint {
+    /// A fresh start at step 0 of scale 0 from `texels`.
+    pub fn fresh(texels: Vec<f32>, fingerprint: String) -> Checkpoint {
+        let n = texels.len();
+        Checkpoint { step: 0, texels, adam: Adam::new(n), losses: Vec::new(), fingerprint, scale: 0 }
+    }
+
     pub fn to_bytes(&self) -> Result<Vec<u8>> {
         let n = self.texels.len();
         let losses: Vec<u8> = self.losses.iter().flat_map(|v| v.to_le_bytes()).collect();
@@ -45,6 +55,7 @@ impl Checkpoint {
         meta.insert("step".to_string(), self.step.to_string());
         meta.insert("adam_t".to_string(), self.adam.t.to_string());
         meta.insert("fingerprint".to_string(), self.fingerprint.clone());
+        meta.insert("scale".to_string(), self.scale.to_string());
         safetensors::serialize(views, Some(meta)).map_err(|e| Error::Internal(format!("checkpoint: {e}")))
     }
 
@@ -83,6 +94,8 @@ impl Checkpoint {
         adam.v = v;
         adam.t = num("adam_t")?;
         let fingerprint = meta.get("fingerprint").cloned().ok_or_else(|| bad("missing fingerprint".into()))?;
-        Ok(Checkpoint { step, texels, adam, losses, fingerprint })
+        // Checkpoints from before coarse-to-fine runs have no scale: they are single-scale.
+        let scale = if meta.contains_key("scale") { num("scale")? as usize } else { 0 };
+        Ok(Checkpoint { step, texels, adam, losses, fingerprint, scale })
     }
 }

@@ -16,9 +16,10 @@ pub struct Args {
     /// VGG weights (native safetensors; `make weights` writes the default).
     #[arg(long, default_value = "cache/weights/vgg16-imagenet.safetensors")]
     pub weights: PathBuf,
-    /// Optimization steps (in total, counting those of a resumed checkpoint).
-    #[arg(long, default_value_t = 500)]
-    pub steps: usize,
+    /// Optimization steps (in total, counting those of a resumed checkpoint); with --scales one
+    /// count per scale, comma-separated. Default 500 (--pyramid: 400,150,100).
+    #[arg(long)]
+    pub steps: Option<String>,
     /// Adam's learning rate (halved after each of --milestones).
     #[arg(long, default_value_t = 0.1)]
     pub lr: f64,
@@ -32,9 +33,28 @@ pub struct Args {
     /// …); default every conv and every pool.
     #[arg(long)]
     pub layers: Option<String>,
-    /// Rescale the exemplar by this factor before synthesis (one exemplar pixel ≈ one texel).
+    /// Rescale the exemplar by this factor before synthesis (one exemplar pixel ≈ one texel of
+    /// the finest scale).
     #[arg(long, default_value_t = 1.0)]
     pub style_scale: f64,
+    /// One exemplar pixel covers this many mesh units (e.g. 0.002): the exemplar is resampled
+    /// from the tables' texel size, so the pattern has the same size on the surface at any
+    /// resolution. Instead of --style-scale.
+    #[arg(long, conflicts_with = "style_scale")]
+    pub style_texel_size: Option<f64>,
+    /// Coarse-to-fine: resolutions to optimize at, coarsest first, comma-separated; the last is
+    /// the precompute's own (e.g. 128,256,512). The coarser tables of the same mesh come from
+    /// the cache (computed when missing). Needs one --steps count per scale.
+    #[arg(long, conflicts_with = "pyramid")]
+    pub scales: Option<String>,
+    /// Coarse-to-fine preset: --scales R/4,R/2,R --steps 400,150,100 (R: the precompute's
+    /// resolution).
+    #[arg(long)]
+    pub pyramid: bool,
+    /// Cache directory for the coarser tables of --scales/--pyramid (default: the cache the
+    /// precompute file lives in, else $SURFTEX_CACHE, else ./cache).
+    #[arg(long)]
+    pub cache_dir: Option<PathBuf>,
     /// Output directory.
     #[arg(long, default_value = "out/synth")]
     pub out: PathBuf,
@@ -74,8 +94,28 @@ pub fn main(args: Args) -> Result<serde_json::Value> {
     if !(args.lr.is_finite() && args.lr > 0.0) {
         return Err(Error::input("--lr", format!("must be positive, got {}", args.lr)));
     }
+    let steps: Vec<usize> = match &args.steps {
+        Some(s) => super::pyramid::parse_list(s, "--steps")?,
+        None if args.scales.is_some() => return Err(Error::input("--steps", "--scales needs one step count per scale")),
+        None => vec![500],
+    };
+    let plan = if args.pyramid || args.scales.is_some() {
+        let finest = crate::precompute::Precompute::open(&args.precompute)?.header().width;
+        Some(match &args.scales {
+            Some(r) => super::pyramid::Plan { resolutions: super::pyramid::parse_list(r, "--scales")?, steps: steps.clone() },
+            None if args.steps.is_none() => super::pyramid::Plan::preset(finest, None),
+            None => super::pyramid::Plan::preset(finest, Some(&steps)),
+        })
+    } else if steps.len() != 1 {
+        return Err(Error::input("--steps", "several step counts need --scales"));
+    } else {
+        None
+    };
     let mut opts = Options::new(args.precompute, args.style, args.weights, args.out);
-    opts.steps = args.steps;
+    opts.steps = plan.as_ref().map_or(steps[0], super::pyramid::Plan::total);
+    opts.plan = plan;
+    opts.style_texel_size = args.style_texel_size;
+    opts.cache_dir = args.cache_dir;
     opts.lr = args.lr;
     opts.milestones = milestones;
     opts.seed = args.seed;

@@ -5,6 +5,9 @@
 //! - [`image_io`]: the style image in, the texture (dilated PNG, EXR) out.
 //! - [`plot`]: the loss curve.
 //! - [`checkpoint`]: the state `--resume` continues from.
+//! - [`pyramid`]: coarse-to-fine runs (`--scales`, `--pyramid`): the plan, the learning-rate
+//!   rule across scales, the coarser tables through the cache.
+//! - [`transfer`]: a texture from one resolution's texels to the next one's.
 //!
 //! Defaults follow the reference code (REFERENCE-NOTES.md): every conv and pool output, texels
 //! initialized uniform in [0, 0.2] (seeded), Adam lr 0.1 halved after steps 200 and 400, 500
@@ -16,6 +19,8 @@ pub mod checkpoint;
 pub mod cli;
 pub mod image_io;
 pub mod plot;
+pub mod pyramid;
+pub mod transfer;
 
 use crate::atomic;
 use crate::engine::{CpuEngine, Domain, Engine, Gram, LayerSet, Network};
@@ -48,6 +53,14 @@ pub struct Options {
     pub checkpoint_every: usize,
     /// Show a progress bar on stderr.
     pub progress: bool,
+    /// Coarse-to-fine: resolutions and steps per scale (the last = the tables' own resolution);
+    /// `None`: one scale of `steps` steps.
+    pub plan: Option<pyramid::Plan>,
+    /// One exemplar pixel covers this many mesh units (instead of `style_scale`): the exemplar
+    /// is resampled by `style_texel_size / texel size` at every scale.
+    pub style_texel_size: Option<f64>,
+    /// Cache of the coarser tables (default: the one the precompute file lives in).
+    pub cache_dir: Option<PathBuf>,
 }
 
 impl Options {
@@ -68,6 +81,9 @@ impl Options {
             resume: false,
             checkpoint_every: 50,
             progress: true,
+            plan: None,
+            style_texel_size: None,
+            cache_dir: None,
         }
     }
 }
@@ -88,6 +104,8 @@ pub struct Outcome {
     pub seconds: f64,
     pub seconds_per_step: f64,
     pub losses: Vec<f64>,
+    /// Resolution of each scale run (one entry for a single-scale run).
+    pub scales: Vec<u32>,
 }
 
 impl Outcome {
@@ -105,6 +123,7 @@ impl Outcome {
             "steps_run": self.steps_run,
             "seconds": self.seconds,
             "seconds_per_step": self.seconds_per_step,
+            "scales": self.scales,
         })
     }
 }
@@ -142,6 +161,19 @@ pub fn optimize(
     steps: usize,
     lr: f64,
     milestones: &[usize],
+    each: impl FnMut(&Checkpoint) -> Result<()>,
+) -> Result<()> {
+    optimize_with(engine, targets, state, steps, |step| scheduled_lr(lr, milestones, step), each)
+}
+
+/// [`optimize`] with any learning-rate rule (`lr_at(step)`, global step), up to global step
+/// `steps`.
+pub fn optimize_with(
+    engine: &mut dyn Engine,
+    targets: &[Gram],
+    state: &mut Checkpoint,
+    steps: usize,
+    lr_at: impl Fn(usize) -> f64,
     mut each: impl FnMut(&Checkpoint) -> Result<()>,
 ) -> Result<()> {
     let mut grad = vec![0.0f32; state.texels.len()];
@@ -150,7 +182,7 @@ pub fn optimize(
         if !loss.total.is_finite() {
             return Err(Error::Internal(format!("loss became {} at step {}", loss.total, state.step)));
         }
-        let lr_now = scheduled_lr(lr, milestones, state.step);
+        let lr_now = lr_at(state.step);
         state.adam.step(&mut state.texels, &grad, lr_now, 0.0, 1.0);
         state.losses.push(loss.total);
         state.step += 1;
@@ -179,57 +211,112 @@ fn fingerprint(opts: &Options, pre: &Precompute, layers: &[String]) -> Result<St
     field("lr", &opts.lr.to_le_bytes());
     let ms: Vec<u8> = opts.milestones.iter().flat_map(|m| (*m as u64).to_le_bytes()).collect();
     field("milestones", &ms);
+    // Coarse-to-fine settings only when used, so single-scale checkpoints keep their prints.
+    // The last scale's steps may grow on resume, as a single scale's may.
+    if let Some(p) = opts.plan.as_ref().filter(|p| p.len() > 1) {
+        let r: Vec<u8> = p.resolutions.iter().flat_map(|r| (*r as u64).to_le_bytes()).collect();
+        field("scales", &r);
+        let st: Vec<u8> = p.steps[..p.len() - 1].iter().flat_map(|s| (*s as u64).to_le_bytes()).collect();
+        field("scale_steps", &st);
+    }
+    if let Some(x) = opts.style_texel_size {
+        field("style_texel_size", &x.to_le_bytes());
+    }
     Ok(h.finalize().to_hex().to_string())
 }
 
-/// A `synth` run: inputs checked first (nothing is written on bad input), then the loop, then
-/// every output written atomically.
+
+/// The exemplar's resampling factor at a scale: `style_texel_size / texel size` when the
+/// exemplar's size on the surface is fixed, else `style_scale` times the scale's share of the
+/// finest resolution (so the pattern keeps its size on the surface across scales).
+fn style_factor(opts: &Options, pre: &Precompute, resolution: u32, finest: u32) -> Result<f64> {
+    match opts.style_texel_size {
+        Some(x) => {
+            if !(x.is_finite() && x > 0.0) {
+                return Err(Error::input("--style-texel-size", format!("must be positive, got {x}")));
+            }
+            Ok(x / pyramid::texel_size(pre)?)
+        }
+        None => Ok(opts.style_scale * resolution as f64 / finest as f64),
+    }
+}
+
+/// A `synth` run: inputs checked first (nothing is written on bad input), then the loop over
+/// the scales (one unless `plan` says more), then every output written atomically.
 pub fn run(opts: &Options) -> Result<Outcome> {
     let start = Instant::now();
     let pre = Precompute::open(&opts.precompute)?;
-    let tables = pre.tables();
     let vgg = Vgg::load(&opts.weights)?;
     let net = Network::new(&vgg, &opts.layers, "--layers")?;
     drop(vgg); // the network holds the packed copies
-    if tables.levels.len() < net.levels_needed() {
-        return Err(Error::input(
-            &opts.precompute,
-            format!(
-                "has {} texel levels, the chosen layers need {} (rerun precompute with --levels {})",
-                tables.levels.len(),
-                net.levels_needed(),
-                net.levels_needed()
-            ),
-        ));
+    let finest = pre.header().width;
+    let plan = match &opts.plan {
+        Some(p) => {
+            p.check(finest, "--scales")?;
+            p.clone()
+        }
+        None => pyramid::Plan::single(finest, opts.steps),
+    };
+
+    // Every scale's tables, coarsest first (the coarser ones through the cache).
+    let mut pres = Vec::with_capacity(plan.len());
+    if plan.len() > 1 {
+        let root = pyramid::cache_root_of(&opts.precompute, opts.cache_dir.as_deref());
+        for &r in &plan.resolutions[..plan.len() - 1] {
+            pres.push(Precompute::open(&pyramid::tables_at(&pre, r, &root)?)?);
+        }
     }
-    if tables.levels[0].count == 0 {
-        return Err(Error::input(&opts.precompute, "has no used texels"));
+    pres.push(pre);
+    for p in &pres {
+        let tables = p.tables();
+        if tables.levels.len() < net.levels_needed() {
+            return Err(Error::input(
+                p.path(),
+                format!(
+                    "has {} texel levels, the chosen layers need {} (rerun precompute with --levels {})",
+                    tables.levels.len(),
+                    net.levels_needed(),
+                    net.levels_needed()
+                ),
+            ));
+        }
+        if tables.levels[0].count == 0 {
+            return Err(Error::input(p.path(), "has no used texels"));
+        }
     }
-    let targets = style_targets(&net, &opts.style, opts.style_scale)?;
-    let print = fingerprint(opts, &pre, &net.chosen_names())?;
-    let n = tables.levels[0].count;
+    let mut targets = Vec::with_capacity(plan.len());
+    for (p, &r) in pres.iter().zip(&plan.resolutions) {
+        targets.push(style_targets(&net, &opts.style, style_factor(opts, p, r, finest)?)?);
+    }
+    let pre = pres.last().expect("one scale at least");
+    let print = fingerprint(opts, pre, &net.chosen_names())?;
+    let count = |i: usize| pres[i].tables().levels[0].count;
+    let total = plan.total();
     let ckpt_path = opts.out.join("checkpoint.safetensors");
 
     let mut state = if opts.resume && ckpt_path.exists() {
         let c = Checkpoint::read(&ckpt_path)?;
-        if c.fingerprint != print || c.texels.len() != n * 3 {
+        if c.fingerprint != print || c.scale >= plan.len() || c.texels.len() != count(c.scale) * 3 {
             return Err(Error::input(
                 &ckpt_path,
-                "checkpoint is from another run (different precompute, style, weights, layers, seed or lr)",
+                "checkpoint is from another run (different precompute, style, weights, layers, seed, lr or scales)",
             ));
         }
-        if c.step > opts.steps {
-            return Err(Error::input(&ckpt_path, format!("checkpoint is at step {}, past --steps {}", c.step, opts.steps)));
+        if c.step > total {
+            return Err(Error::input(&ckpt_path, format!("checkpoint is at step {}, past --steps {}", c.step, total)));
+        }
+        if c.step < plan.start(c.scale) || (c.step > plan.end(c.scale) && c.scale + 1 < plan.len()) {
+            return Err(Error::input(&ckpt_path, format!("checkpoint is at step {} of scale {}, outside it", c.step, c.scale + 1)));
         }
         c
     } else {
-        Checkpoint { step: 0, texels: initial_texels(n, opts.seed), adam: Adam::new(n * 3), losses: Vec::new(), fingerprint: print }
+        Checkpoint::fresh(initial_texels(count(0), opts.seed), print)
     };
     std::fs::create_dir_all(&opts.out).map_err(|e| Error::io(&opts.out, e))?;
 
-    let mut engine = CpuEngine::new(&net, Domain::Surface(tables.clone()))?;
+    // One bar over every scale.
     let first_step = state.step;
-    let bar = if opts.progress { indicatif::ProgressBar::new(opts.steps as u64) } else { indicatif::ProgressBar::hidden() };
+    let bar = if opts.progress { indicatif::ProgressBar::new(total as u64) } else { indicatif::ProgressBar::hidden() };
     bar.set_style(
         indicatif::ProgressStyle::with_template("synth {bar:32} {pos}/{len} [{elapsed_precise} < {eta_precise}] {msg}")
             .map_err(|e| Error::Internal(e.to_string()))?,
@@ -237,21 +324,61 @@ pub fn run(opts: &Options) -> Result<Outcome> {
     bar.set_position(first_step as u64);
     let loop_start = Instant::now();
     let every = opts.checkpoint_every;
-    optimize(&mut engine, &targets, &mut state, opts.steps, opts.lr, &opts.milestones, |s| {
-        bar.set_position(s.step as u64);
-        bar.set_message(format!("loss {:.4e}", s.losses.last().copied().unwrap_or(f64::NAN)));
-        if every > 0 && s.step % every == 0 && s.step < opts.steps {
-            atomic::write_bytes(&ckpt_path, &s.to_bytes()?)?;
+    let mut engine;
+    loop {
+        let k = state.scale;
+        engine = CpuEngine::new(&net, Domain::Surface(pres[k].tables()))?;
+        let res = plan.resolutions[k];
+        optimize_with(&mut engine, &targets[k], &mut state, plan.end(k), |s| plan.lr(opts.lr, &opts.milestones, s), |s| {
+            bar.set_position(s.step as u64);
+            let scale = if plan.len() > 1 { format!("{res}² ") } else { String::new() };
+            bar.set_message(format!("{scale}loss {:.4e}", s.losses.last().copied().unwrap_or(f64::NAN)));
+            if every > 0 && s.step % every == 0 && s.step < total {
+                atomic::write_bytes(&ckpt_path, &s.to_bytes()?)?;
+            }
+            Ok(())
+        })?;
+        if k + 1 == plan.len() {
+            break;
         }
-        Ok(())
-    })?;
+        // On to the next scale: the texture through the UV layout, fresh Adam moments.
+        let (coarse, fine) = (&pres[k], &pres[k + 1]);
+        let (cc, fc) = (pyramid::texel_charts(coarse)?, pyramid::texel_charts(fine)?);
+        let neighbours = transfer::Neighbours::of_level0(&fine.tables().levels[0]);
+        let fallback = initial_texels(count(k + 1), opts.seed);
+        let (texels, st) = transfer::transfer(
+            &pyramid::layout(coarse, &cc),
+            &state.texels,
+            &pyramid::layout(fine, &fc),
+            &neighbours,
+            &fallback,
+        );
+        if opts.progress {
+            bar.suspend(|| {
+                eprintln!(
+                    "synth: {res}² -> {}² at step {}: {} texels interpolated, {} from surface neighbours, {} fresh",
+                    plan.resolutions[k + 1],
+                    state.step,
+                    st.interpolated,
+                    st.filled,
+                    st.unreached
+                )
+            });
+        }
+        state.adam = Adam::new(texels.len());
+        state.texels = texels;
+        state.scale = k + 1;
+    }
     let loop_seconds = loop_start.elapsed().as_secs_f64();
     bar.finish_and_clear();
     let steps_run = state.step - first_step;
+    let tables = pre.tables();
 
     // The loss of the texture actually written (the log holds the loss before each update).
     let final_grams = engine.grams(&state.texels)?;
-    let final_loss: f64 = final_grams.iter().zip(&targets).map(|(g, t)| g.mse(t)).sum::<f64>() / targets.len() as f64;
+    let final_targets = targets.last().expect("one scale at least");
+    let final_loss: f64 =
+        final_grams.iter().zip(final_targets).map(|(g, t)| g.mse(t)).sum::<f64>() / final_targets.len() as f64;
     let initial_loss = state.losses.first().copied().unwrap_or(final_loss);
 
     // Outputs.
@@ -259,11 +386,11 @@ pub fn run(opts: &Options) -> Result<Outcome> {
     let png = image_io::png_bytes(&img)?;
     let texture = atomic::write_bytes(opts.out.join("texture.png"), &png)?;
     let exr = if opts.exr { Some(atomic::write_bytes(opts.out.join("texture.exr"), &image_io::exr_bytes(&img)?)?) } else { None };
-    // One row per step: the loss of the texture that step started from.
+    // One row per step: the loss of the texture that step started from, and its resolution.
     let loss_csv = atomic::write_with(opts.out.join("loss.csv"), |w| {
-        writeln!(w, "step,loss")?;
+        writeln!(w, "step,loss,scale")?;
         for (i, l) in state.losses.iter().enumerate() {
-            writeln!(w, "{i},{l:.9e}")?;
+            writeln!(w, "{i},{l:.9e},{}", plan.resolutions[plan.scale_of(i)])?;
         }
         Ok(())
     })?;
@@ -286,7 +413,6 @@ pub fn run(opts: &Options) -> Result<Outcome> {
         seconds: start.elapsed().as_secs_f64(),
         seconds_per_step: if steps_run > 0 { loop_seconds / steps_run as f64 } else { 0.0 },
         losses: state.losses,
+        scales: plan.resolutions.clone(),
     })
 }
-
-

@@ -1,0 +1,233 @@
+//! Coarse-to-fine synthesis: the plan of scales, the learning-rate rule across them, and the
+//! coarser tables of the same unwrapped mesh, obtained through the cache.
+//!
+//! A plan is a list of (resolution, steps), coarsest first, the last being the precompute's own
+//! resolution. Steps are counted globally (the checkpoint's `step`, the rows of `loss.csv`).
+//!
+//! Learning-rate rule. A single-scale run keeps the reference schedule unchanged (`--lr`,
+//! halved after each of `--milestones`). In a run of several scales every scale restarts Adam
+//! (fresh moments: the texels it starts from are new variables) and the schedule: scale i
+//! (0 = coarsest) starts at `lr / 2^i`, because its starting texture is already a synthesis
+//! and a full-size first step would mostly add noise, and halves after each of `--milestones`
+//! counted in the scale's own steps. (The rule never looks at a scale's step count, so a run
+//! whose last scale is extended on `--resume` follows the same schedule as an uninterrupted
+//! one.) With the defaults and the `--pyramid` preset (400, 150, 100 steps): 0.1, 0.05 after
+//! 200 steps; 0.05; 0.025.
+
+use super::transfer::Layout;
+use crate::cache::{self, Entry};
+use crate::error::{Error, Result};
+use crate::precompute::{self, cli::FILE_NAME, Params, Precompute};
+use std::path::{Path, PathBuf};
+
+/// The `--pyramid` preset: quarter, half and full resolution with these steps. Per texel a
+/// step costs about the same at every resolution, so the coarse scales cost 1/16 and 1/4 of a
+/// fine step: 400·1/16 + 150·1/4 + 100 ≈ 163 fine steps, a third of the 500 single-scale ones.
+pub const PRESET_STEPS: [usize; 3] = [400, 150, 100];
+
+/// The smallest resolution a scale may have.
+pub const MIN_RESOLUTION: u32 = 16;
+
+/// Resolutions and steps per scale, coarsest first.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Plan {
+    pub resolutions: Vec<u32>,
+    pub steps: Vec<usize>,
+}
+
+impl Plan {
+    /// One scale: the ordinary run.
+    pub fn single(resolution: u32, steps: usize) -> Plan {
+        Plan { resolutions: vec![resolution], steps: vec![steps] }
+    }
+
+    /// The `--pyramid` preset for tables at `finest`: finest/4, finest/2, finest.
+    pub fn preset(finest: u32, steps: Option<&[usize]>) -> Plan {
+        Plan { resolutions: vec![finest / 4, finest / 2, finest], steps: steps.map_or(PRESET_STEPS.to_vec(), <[usize]>::to_vec) }
+    }
+
+    pub fn len(&self) -> usize {
+        self.resolutions.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.resolutions.is_empty()
+    }
+
+    /// Steps of the whole run.
+    pub fn total(&self) -> usize {
+        self.steps.iter().sum()
+    }
+
+    /// Global step at which scale `i` starts.
+    pub fn start(&self, i: usize) -> usize {
+        self.steps[..i].iter().sum()
+    }
+
+    /// Global step at which scale `i` ends (exclusive).
+    pub fn end(&self, i: usize) -> usize {
+        self.start(i) + self.steps[i]
+    }
+
+    /// The scale global step `step` runs at (the last one past the end).
+    pub fn scale_of(&self, step: usize) -> usize {
+        (0..self.len()).find(|&i| step < self.end(i)).unwrap_or(self.len() - 1)
+    }
+
+    /// Check the plan against the tables' own resolution (`finest`). `what` names the option
+    /// for the error.
+    pub fn check(&self, finest: u32, what: &str) -> Result<()> {
+        let bad = |m: String| Err(Error::input(what, m));
+        if self.is_empty() || self.steps.len() != self.len() {
+            return bad(format!("{} resolutions but {} step counts", self.len(), self.steps.len()));
+        }
+        if self.resolutions.last() != Some(&finest) {
+            return bad(format!(
+                "the last scale must be the precompute's own resolution {finest}, not {}",
+                self.resolutions.last().copied().unwrap_or(0)
+            ));
+        }
+        if self.resolutions.windows(2).any(|w| w[0] >= w[1]) {
+            return bad(format!("resolutions must grow: {:?}", self.resolutions));
+        }
+        if self.len() > 1 {
+            if let Some(r) = self.resolutions.iter().find(|&&r| r < MIN_RESOLUTION) {
+                return bad(format!("resolution {r} is below {MIN_RESOLUTION}"));
+            }
+            if let Some(i) = self.steps.iter().position(|&s| s == 0) {
+                return bad(format!("scale {} ({}²) has 0 steps", i + 1, self.resolutions[i]));
+            }
+        }
+        Ok(())
+    }
+
+    /// The learning rate of global step `step` (see the module comment for the rule).
+    pub fn lr(&self, lr: f64, milestones: &[usize], step: usize) -> f64 {
+        if self.len() == 1 {
+            return super::adam::scheduled_lr(lr, milestones, step);
+        }
+        let i = self.scale_of(step);
+        let local = step - self.start(i);
+        super::adam::scheduled_lr(lr * 0.5f64.powi(i as i32), milestones, local)
+    }
+}
+
+/// Parse a comma-separated list of positive numbers for option `what`.
+pub fn parse_list<T: std::str::FromStr>(s: &str, what: &str) -> Result<Vec<T>> {
+    s.split(',')
+        .map(|x| x.trim().parse::<T>().map_err(|_| Error::input(what, format!("not a number: {x:?}"))))
+        .collect()
+}
+
+/// The cache root a precompute file came from: `<root>/precompute/<key>/tables.stp` gives
+/// `<root>`; a file elsewhere gives `fallback` (`--cache-dir`, `$SURFTEX_CACHE`, `./cache`).
+pub fn cache_root_of(tables: &Path, fallback: Option<&Path>) -> PathBuf {
+    if fallback.is_none() {
+        let entry = tables.parent();
+        let stage = entry.and_then(Path::parent);
+        if stage.and_then(Path::file_name).is_some_and(|n| n == "precompute") {
+            if let Some(root) = stage.and_then(Path::parent) {
+                return root.to_path_buf();
+            }
+        }
+    }
+    cache::cache_root(fallback)
+}
+
+/// The tables' parameters, as the file's header records them.
+pub fn params_of(pre: &Precompute) -> Params {
+    let h = pre.header();
+    Params { width: h.width, height: h.height, levels: h.levels as usize, tangents: h.tangents }
+}
+
+/// The tables of the same unwrapped mesh at `resolution`², from the cache entry precompute
+/// would use (same upstream key, same parameters but the resolution), computed with the
+/// library's precompute (from the mesh the tables file stores) when missing, and said so on
+/// stderr. Returns the file's path.
+pub fn tables_at(pre: &Precompute, resolution: u32, cache_root: &Path) -> Result<PathBuf> {
+    let h = pre.header();
+    let own = params_of(pre);
+    // The file must be one precompute keyed: then the same rule gives the other resolutions'
+    // entries. A file keyed otherwise (written by hand, an older layout) cannot be matched.
+    if precompute::cli::key(&h.upstream, &own) != h.key {
+        return Err(Error::input(
+            pre.path(),
+            "its cache key is not precompute's for its own parameters, so the coarser tables of the same mesh cannot be found (make it with `precompute`)",
+        ));
+    }
+    if h.width != h.height {
+        return Err(Error::input(pre.path(), format!("--scales needs square tables, these are {}x{}", h.width, h.height)));
+    }
+    let params = Params { width: resolution, height: resolution, ..own };
+    let key = precompute::cli::key(&h.upstream, &params);
+    let entry = Entry::lock(cache_root, "precompute", &key)?;
+    let path = entry.path(FILE_NAME);
+    if entry.has_all(&[FILE_NAME]) {
+        match Precompute::open(&path) {
+            Ok(_) => return Ok(path),
+            Err(e) => eprintln!("synth: {e}; recomputing"),
+        }
+    }
+    eprintln!("synth: computing the {resolution}x{resolution} tables of the same mesh (cached as {})", path.display());
+    let t = std::time::Instant::now();
+    let c = precompute::compute(&pre.mesh(), &params).map_err(|e| match e {
+        Error::Internal(m) => Error::input(pre.path(), m),
+        e => e,
+    })?;
+    precompute::file::write(&path, &key, &h.upstream, &params, &c)?;
+    eprintln!("synth: {} texels at {resolution}x{resolution} in {:.1} s", c.tables.texel_pixel.len(), t.elapsed().as_secs_f64());
+    Ok(path)
+}
+
+/// UV chart of each used level-0 texel of `pre` (its triangle's chart).
+pub fn texel_charts(pre: &Precompute) -> Result<Vec<u32>> {
+    let tri = pre.get::<u32>("texel_triangle")?;
+    let chart = pre.get::<u32>("mesh_face_chart")?;
+    tri.iter()
+        .map(|&f| chart.get(f as usize).copied().ok_or_else(|| Error::input(pre.path(), "texel triangle out of range")))
+        .collect()
+}
+
+/// The layout [`super::transfer::transfer`] needs for `pre`, with `charts` from
+/// [`texel_charts`].
+pub fn layout<'a>(pre: &'a Precompute, charts: &'a [u32]) -> Layout<'a> {
+    let t = pre.tables();
+    Layout { width: t.width, height: t.height, pixel: t.texel_pixel, chart: charts }
+}
+
+/// Texel size (mesh units per texel) of the tables' level 0.
+pub fn texel_size(pre: &Precompute) -> Result<f64> {
+    pre.get::<f64>("texel_size")?
+        .first()
+        .copied()
+        .filter(|s| s.is_finite() && *s > 0.0)
+        .ok_or_else(|| Error::input(pre.path(), "has no texel size"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn plan_steps_scales_and_learning_rates() {
+        let p = Plan { resolutions: vec![64, 128, 256], steps: vec![500, 250, 100] };
+        p.check(256, "--scales").unwrap();
+        assert_eq!((p.total(), p.start(1), p.end(1)), (850, 500, 750));
+        assert_eq!((p.scale_of(0), p.scale_of(499), p.scale_of(500), p.scale_of(849), p.scale_of(850)), (0, 0, 1, 2, 2));
+        let ms = [200, 400];
+        assert_eq!(p.lr(0.1, &ms, 0), 0.1);
+        assert_eq!(p.lr(0.1, &ms, 200), 0.05);
+        assert_eq!(p.lr(0.1, &ms, 500), 0.05); // scale 1 restarts at lr/2
+        assert_eq!(p.lr(0.1, &ms, 500 + 199), 0.05);
+        assert_eq!(p.lr(0.1, &ms, 500 + 200), 0.025); // milestones in the scale's own steps
+        assert_eq!(p.lr(0.1, &ms, 750 + 80), 0.025);
+        // One scale: the reference schedule, untouched.
+        let s = Plan::single(256, 500);
+        assert_eq!((s.lr(0.1, &ms, 199), s.lr(0.1, &ms, 200), s.lr(0.1, &ms, 450)), (0.1, 0.05, 0.025));
+        assert!(Plan { resolutions: vec![64, 128], steps: vec![5, 5] }.check(256, "x").is_err());
+        assert!(Plan { resolutions: vec![128, 64, 256], steps: vec![5, 5, 5] }.check(256, "x").is_err());
+        assert!(Plan { resolutions: vec![8, 256], steps: vec![5, 5] }.check(256, "x").is_err());
+        assert!(Plan { resolutions: vec![64, 256], steps: vec![0, 5] }.check(256, "x").is_err());
+        assert_eq!(Plan::preset(512, None).resolutions, vec![128, 256, 512]);
+    }
+}

@@ -1,0 +1,236 @@
+//! Coarse-to-fine synthesis: the transfer operator on real tables (a flat grid is ordinary 2×
+//! bilinear upsampling; two UV charts never mix), and `synth --scales` as users run it
+//! (coarser tables through the cache, byte-identical to precompute's; the same bytes whatever
+//! the thread count; a resumed run equals an uninterrupted one). Tiny resolutions, few steps.
+
+mod synth_util;
+
+use glam::{DVec2, DVec3};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use surftex::mesh::Mesh;
+use surftex::precompute::{self, Params, Precompute, TangentRule};
+use surftex::synth::checkpoint::Checkpoint;
+use surftex::synth::pyramid;
+use surftex::synth::transfer::{transfer, Neighbours};
+use synth_util::*;
+
+fn tables(mesh: &Mesh, res: u32, dir: &Path) -> Precompute {
+    let params = Params { width: res, height: res, levels: 2, tangents: TangentRule::Paper };
+    let c = precompute::compute(mesh, &params).unwrap();
+    let dest = dir.join(format!("t{res}.stp"));
+    precompute::file::write(&dest, "k", "u", &params, &c).unwrap();
+    Precompute::open(&dest).unwrap()
+}
+
+/// Transfer `rgb` from `coarse` to `fine` with the fallback 9 (never a valid colour).
+fn up(coarse: &Precompute, rgb: &[f32], fine: &Precompute) -> Vec<f32> {
+    let (cc, fc) = (pyramid::texel_charts(coarse).unwrap(), pyramid::texel_charts(fine).unwrap());
+    let n = fine.tables().levels[0].count;
+    let nb = Neighbours::of_level0(&fine.tables().levels[0]);
+    transfer(&pyramid::layout(coarse, &cc), rgb, &pyramid::layout(fine, &fc), &nb, &vec![9.0; n * 3]).0
+}
+
+/// Texel values as a dense W×H×3 image (NaN where unused).
+fn dense(pre: &Precompute, rgb: &[f32]) -> Vec<f32> {
+    let t = pre.tables();
+    let w = t.width as usize;
+    let mut img = vec![f32::NAN; w * t.height as usize * 3];
+    for (i, p) in t.texel_pixel.iter().enumerate() {
+        let o = (p[1] as usize * w + p[0] as usize) * 3;
+        img[o..o + 3].copy_from_slice(&rgb[i * 3..i * 3 + 3]);
+    }
+    img
+}
+
+/// PyTorch's `interpolate(scale_factor=2, mode="bilinear", align_corners=False)` of a w×h×3
+/// image, written out independently.
+fn bilinear_2x(img: &[f32], w: usize, h: usize) -> Vec<f32> {
+    let src = |d: usize, n: usize| {
+        let s = ((d as f64 + 0.5) / 2.0 - 0.5).max(0.0);
+        let i0 = s.floor() as usize;
+        (i0, (i0 + 1).min(n - 1), s - i0 as f64)
+    };
+    let mut out = vec![0.0; 4 * w * h * 3];
+    for y in 0..2 * h {
+        let (y0, y1, ly) = src(y, h);
+        for x in 0..2 * w {
+            let (x0, x1, lx) = src(x, w);
+            for c in 0..3 {
+                let v = |yy: usize, xx: usize| img[(yy * w + xx) * 3 + c] as f64;
+                let r = (1.0 - ly) * ((1.0 - lx) * v(y0, x0) + lx * v(y0, x1)) + ly * ((1.0 - lx) * v(y1, x0) + lx * v(y1, x1));
+                out[(y * 2 * w + x) * 3 + c] = r as f32;
+            }
+        }
+    }
+    out
+}
+
+fn quad(p: [DVec3; 4], uv: [DVec2; 4], base: u32) -> ([DVec3; 4], [DVec2; 4], [[u32; 3]; 2]) {
+    (p, uv, [[base, base + 1, base + 2], [base, base + 2, base + 3]])
+}
+
+fn mesh_of(quads: &[([DVec3; 4], [DVec2; 4], [[u32; 3]; 2])]) -> Mesh {
+    let mut m = Mesh { positions: vec![], triangles: vec![], uvs: vec![], uv_triangles: vec![] };
+    for (p, uv, t) in quads {
+        m.positions.extend_from_slice(p);
+        m.uvs.extend_from_slice(uv);
+        m.triangles.extend_from_slice(t);
+        m.uv_triangles.extend_from_slice(t);
+    }
+    m
+}
+
+#[test]
+fn transfer_on_a_flat_grid_is_bilinear_2x_upsampling() {
+    let d = |x, y| DVec3::new(x, y, 0.0);
+    let u = |x, y| DVec2::new(x, y);
+    let m = mesh_of(&[quad([d(0., 0.), d(1., 0.), d(1., 1.), d(0., 1.)], [u(0., 0.), u(1., 0.), u(1., 1.), u(0., 1.)], 0)]);
+    let tmp = tempfile::tempdir().unwrap();
+    let (coarse, fine) = (tables(&m, 8, tmp.path()), tables(&m, 16, tmp.path()));
+    assert_eq!((coarse.tables().levels[0].count, fine.tables().levels[0].count), (64, 256), "a full grid");
+    let rgb: Vec<f32> = (0..64 * 3).map(|i| ((i as f32 * 0.618).fract() * 0.9 + 0.05)).collect();
+    let got = dense(&fine, &up(&coarse, &rgb, &fine));
+    let want = bilinear_2x(&dense(&coarse, &rgb), 8, 8);
+    for (i, (g, w)) in got.iter().zip(&want).enumerate() {
+        assert!((g - w).abs() < 1e-6, "pixel {} channel {}: {g} vs {w}", i / 3, i % 3);
+    }
+}
+
+#[test]
+fn transfer_never_mixes_two_charts() {
+    // Two 1×2 quads sharing the 3D edge x = 1; in the atlas A is [0,½]×[0,1] and B, rotated by
+    // 180°, [½,1]×[0,1]: the atlas puts A's edge x = 1 beside B's far edge x = 2.
+    let d = |x, y| DVec3::new(x, y, 0.0);
+    let u = |x, y| DVec2::new(x, y);
+    let a = quad([d(0., 0.), d(1., 0.), d(1., 2.), d(0., 2.)], [u(0., 0.), u(0.5, 0.), u(0.5, 1.), u(0., 1.)], 0);
+    let b = quad([d(1., 0.), d(2., 0.), d(2., 2.), d(1., 2.)], [u(1., 1.), u(0.5, 1.), u(0.5, 0.), u(1., 0.)], 4);
+    let m = mesh_of(&[a, b]);
+    let tmp = tempfile::tempdir().unwrap();
+    let (coarse, fine) = (tables(&m, 8, tmp.path()), tables(&m, 16, tmp.path()));
+    let (cc, fc) = (pyramid::texel_charts(&coarse).unwrap(), pyramid::texel_charts(&fine).unwrap());
+    let charts: std::collections::BTreeSet<u32> = cc.iter().copied().collect();
+    assert_eq!(charts.len(), 2, "two charts: {charts:?}");
+    let value = |chart: u32| if chart == cc[0] { 0.25f32 } else { 0.75 };
+    let rgb: Vec<f32> = cc.iter().flat_map(|&c| [value(c); 3]).collect();
+    let out = up(&coarse, &rgb, &fine);
+    let mut per_chart = [0usize; 2];
+    for (t, &c) in fc.iter().enumerate() {
+        for k in 0..3 {
+            assert!((out[t * 3 + k] - value(c)).abs() < 1e-6, "texel {t} of chart {c}: {} mixes charts", out[t * 3 + k]);
+        }
+        per_chart[(c != cc[0]) as usize] += 1;
+    }
+    // Both charts have texels beside the atlas seam u = ½ (fine columns 7 and 8).
+    let px = fine.tables().texel_pixel;
+    assert!(fc.iter().zip(px).any(|(&c, p)| c == cc[0] && p[0] == 7) && fc.iter().zip(px).any(|(&c, p)| c != cc[0] && p[0] == 8));
+    assert!(per_chart[0] > 0 && per_chart[1] > 0);
+}
+
+// ---- the binary -------------------------------------------------------------------------
+
+fn run(bin: &str, args: &[&str]) -> (Value, String) {
+    let o: Output = Command::new(bin).args(args).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "{bin} {args:?} failed: {err}");
+    (serde_json::from_slice(&o.stdout).unwrap(), err)
+}
+
+/// The teapot unwrapped and precomputed at 64² into `cache` with the binaries; its tables path.
+fn cached_tables(cache: &Path) -> PathBuf {
+    let c = cache.to_str().unwrap();
+    let mesh = asset("meshes/teapot.obj");
+    let (u, _) = run(env!("CARGO_BIN_EXE_unwrap"), &[mesh.to_str().unwrap(), "--resolution", "64", "--cache-dir", c]);
+    let obj = u["obj"].as_str().unwrap().to_string();
+    let (p, _) = run(env!("CARGO_BIN_EXE_precompute"), &[&obj, "--resolution", "64", "--levels", "6", "--cache-dir", c]);
+    PathBuf::from(p["path"].as_str().unwrap())
+}
+
+fn synth(tables: &Path, w: &Path, out: &Path, steps: &str, threads: &str, extra: &[&str]) -> (Value, String) {
+    let style = asset("styles/pebbles.jpg");
+    let mut a = vec![
+        tables.to_str().unwrap(), style.to_str().unwrap(), "--weights", w.to_str().unwrap(), "--scales", "32,64", "--steps", steps,
+        "--threads", threads, "--out", out.to_str().unwrap(), "--checkpoint-every", "0",
+    ];
+    a.extend_from_slice(extra);
+    run(env!("CARGO_BIN_EXE_synth"), &a)
+}
+
+fn same_files(a: &Path, b: &Path) {
+    for f in ["texture.png", "loss.csv"] {
+        assert_eq!(std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap(), "{f} differs");
+    }
+    // The checkpoint's metadata is a hash map (its order varies between processes): compare
+    // what it holds.
+    let ck = |d: &Path| Checkpoint::read(&d.join("checkpoint.safetensors")).unwrap();
+    let (ca, cb) = (ck(a), ck(b));
+    assert_eq!(ca.scale, 1);
+    assert_eq!(ca, cb, "checkpoints differ");
+}
+
+#[test]
+fn scales_run_is_cached_deterministic_and_resumable() {
+    let Some(w) = default_weights() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let cache = tmp.path().join("cache");
+    let t64 = cached_tables(&cache);
+
+    // The first run computes the 32² tables into the cache, saying so; they are exactly what
+    // `precompute --resolution 32` makes of the same unwrap.
+    let a = tmp.path().join("a");
+    let (ja, err) = synth(&t64, &w, &a, "3,3", "1", &[]);
+    assert!(err.contains("computing the 32x32 tables"), "{err}");
+    assert_eq!((ja["steps"].as_u64(), ja["scales"].clone()), (Some(6), serde_json::json!([32, 64])));
+    let obj = std::fs::read_dir(cache.join("unwrap")).unwrap().flatten().find(|e| e.path().is_dir()).unwrap().path();
+    let obj = std::fs::read_dir(&obj).unwrap().flatten().map(|e| e.path()).find(|p| p.extension().is_some_and(|x| x == "obj")).unwrap();
+    let other = tmp.path().join("other");
+    let (p32, _) = run(env!("CARGO_BIN_EXE_precompute"), &[obj.to_str().unwrap(), "--resolution", "32", "--levels", "6", "--cache-dir", other.to_str().unwrap()]);
+    let mine = cache.join("precompute").join(p32["key"].as_str().unwrap()).join("tables.stp");
+    assert_eq!(std::fs::read(&mine).unwrap(), std::fs::read(p32["path"].as_str().unwrap()).unwrap());
+    let csv = std::fs::read_to_string(a.join("loss.csv")).unwrap();
+    let scales: Vec<&str> = csv.lines().skip(1).map(|l| l.rsplit(',').next().unwrap()).collect();
+    assert_eq!(csv.lines().next(), Some("step,loss,scale"));
+    assert_eq!(scales, ["32", "32", "32", "64", "64", "64"]);
+    assert_eq!(image::open(a.join("texture.png")).unwrap().width(), 64);
+
+    // Two threads: the same bytes (and the cached 32² tables are reused, silently).
+    let b = tmp.path().join("b");
+    let (_, err) = synth(&t64, &w, &b, "3,3", "2", &[]);
+    assert!(!err.contains("computing"), "{err}");
+    same_files(&a, &b);
+
+    // Stopped after the first step of the finest scale, then resumed: the same bytes. The
+    // checkpoint records the scale, so the resumed run neither redoes scale 1 nor transfers.
+    let c = tmp.path().join("c");
+    let (jc, _) = synth(&t64, &w, &c, "3,1", "2", &[]);
+    assert_eq!(jc["steps"], 4);
+    let (jc, _) = synth(&t64, &w, &c, "3,3", "2", &["--resume"]);
+    assert_eq!(jc["steps_run"], 2);
+    same_files(&a, &c);
+
+    // Other scales are another run: refused.
+    let o = Command::new(env!("CARGO_BIN_EXE_synth"))
+        .args([t64.to_str().unwrap(), asset("styles/pebbles.jpg").to_str().unwrap(), "--weights", w.to_str().unwrap()])
+        .args(["--scales", "16,64", "--steps", "3,4", "--resume", "--quiet", "--out", c.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+
+    // --style-texel-size resamples the exemplar from each scale's texel size: one exemplar
+    // pixel per 1e-6 mesh units shrinks it below what five poolings need, at every scale; and
+    // it replaces --style-scale, so the two together are refused.
+    let refused = |extra: &[&str]| {
+        let o = Command::new(env!("CARGO_BIN_EXE_synth"))
+            .args([t64.to_str().unwrap(), asset("styles/pebbles.jpg").to_str().unwrap(), "--weights", w.to_str().unwrap()])
+            .args(["--pyramid", "--quiet", "--out", tmp.path().join("f").to_str().unwrap()])
+            .args(extra)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    let err = refused(&["--style-texel-size", "1e-6"]);
+    assert!(err.contains("pebbles.jpg") && err.contains("style image is"), "{err}");
+    refused(&["--style-texel-size", "0.01", "--style-scale", "2"]);
+}
