@@ -35,12 +35,19 @@ const RECOMPUTE_LEVEL0_FLOATS: usize = 64 << 20;
 
 /// Activation buffers kept across steps: every step needs the same sizes again, and reusing
 /// them saves the page faults and zeroing of fresh large allocations (~8% of a step).
+/// Also counts the floats handed out and not yet given back, and their high-water mark (what
+/// [`CpuEngine::peak_bytes`] predicts; checked by a test).
 #[derive(Default)]
-struct Buffers(Mutex<Vec<Vec<f32>>>);
+struct Buffers(Mutex<Vec<Vec<f32>>>, Mutex<(usize, usize)>);
 
 impl Buffers {
     /// A zeroed buffer of `len` floats, reusing the smallest pooled one that fits.
     fn take(&self, len: usize) -> Vec<f32> {
+        {
+            let mut c = self.1.lock().unwrap_or_else(|e| e.into_inner());
+            c.0 += len;
+            c.1 = c.1.max(c.0);
+        }
         let mut pool = self.0.lock().unwrap_or_else(|e| e.into_inner());
         let best = (0..pool.len()).filter(|&i| pool[i].capacity() >= len).min_by_key(|&i| pool[i].capacity());
         match best {
@@ -57,6 +64,10 @@ impl Buffers {
     /// memory of levels already done is really freed (the peak at high resolutions matters
     /// more than their page faults).
     fn give(&self, v: Vec<f32>) {
+        {
+            let mut c = self.1.lock().unwrap_or_else(|e| e.into_inner());
+            c.0 = c.0.saturating_sub(v.len());
+        }
         if v.capacity() <= POOL_MAX_FLOATS {
             self.0.lock().unwrap_or_else(|e| e.into_inner()).push(v);
         }
@@ -93,6 +104,87 @@ impl<'a> CpuEngine<'a> {
 
     pub fn network(&self) -> &Network {
         self.net
+    }
+
+    /// Peak bytes of activation and gradient buffers one [`Engine::loss_grad`] holds at once,
+    /// by replaying the same allocation policy as the passes below (which stage outputs are
+    /// kept, which level-0 ones are dropped and recomputed, when each buffer is freed), plus
+    /// the per-thread gather tiles and an upper bound of the recycled small buffers. Depends
+    /// only on the shapes: callers refuse up front a domain that cannot fit.
+    pub fn peak_bytes(&self) -> usize {
+        let net = self.net;
+        let peak = self.activation_peak_floats();
+        let depth = net.depth();
+        let size = |i: usize| self.domain.count(Self::out_level(&net.stages[i])) * net.channels(i);
+        let input_of = |i: usize| match &net.stages[i] {
+            Stage::Conv { level, conv } => self.domain.count(*level) * conv.cin,
+            Stage::Pool { level, channels } => self.domain.count(*level) * channels,
+        };
+        // Gather tiles: one per worker, at most the largest conv's.
+        let tile = net.stages[..depth]
+            .iter()
+            .filter_map(|s| match s {
+                Stage::Conv { conv, .. } => {
+                    let k = TAPS * conv.cin.max(conv.cout);
+                    Some(tile_rows(k) * k)
+                }
+                Stage::Pool { .. } => None,
+            })
+            .max()
+            .unwrap_or(0)
+            * rayon::current_num_threads();
+        // Recycled buffers: at most one of each small size.
+        let small: usize = (0..depth).flat_map(|i| [size(i), input_of(i)]).filter(|&f| f <= POOL_MAX_FLOATS).sum();
+        (peak + tile + small) * std::mem::size_of::<f32>()
+    }
+
+    /// The most activation/gradient floats [`Engine::loss_grad`] holds at once (the replay
+    /// behind [`CpuEngine::peak_bytes`]).
+    pub fn activation_peak_floats(&self) -> usize {
+        let net = self.net;
+        let depth = net.depth();
+        let size = |i: usize| self.domain.count(Self::out_level(&net.stages[i])) * net.channels(i);
+        let input_of = |i: usize| match &net.stages[i] {
+            Stage::Conv { level, conv } => self.domain.count(*level) * conv.cin,
+            Stage::Pool { level, channels } => self.domain.count(*level) * channels,
+        };
+        let x = self.domain.count(0) * 3;
+        // Forward: x and every kept output.
+        let (mut live, mut peak) = (x, x);
+        let mut dropped_until = None;
+        for i in 0..depth {
+            live += size(i);
+            peak = peak.max(live);
+            if matches!(net.stages[i], Stage::Pool { level: 0, .. }) {
+                let level0: usize = (0..i).map(size).sum();
+                if level0 > self.recompute_level0_floats {
+                    live -= level0;
+                    dropped_until = Some(i);
+                }
+            }
+        }
+        // Backward, deepest first: a stage's output, its gradient, then the gradient below.
+        let mut g_live = false;
+        for i in (0..depth).rev() {
+            if dropped_until == Some(i + 1) {
+                live += (0..=i).map(size).sum::<usize>(); // stages 0..=i recomputed
+            }
+            if !g_live {
+                live += size(i); // the deepest stage's gradient, fresh
+            }
+            live -= size(i); // its output, freed once the ReLU mask is applied
+            live += input_of(i); // the gradient below
+            peak = peak.max(live);
+            live -= size(i); // its gradient
+            g_live = true;
+        }
+        peak
+    }
+
+    /// The most floats the engine's buffers have held at once so far (for tests of
+    /// [`CpuEngine::activation_peak_floats`]).
+    pub fn high_water_floats(&self) -> usize {
+        self.buffers.1.lock().unwrap_or_else(|e| e.into_inner()).1
     }
 
     /// Every stage's output (`count × channels` of its level) up to the deepest chosen layer,

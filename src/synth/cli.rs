@@ -55,6 +55,10 @@ pub struct Args {
     /// precompute file lives in, else $SURFTEX_CACHE, else ./cache).
     #[arg(long)]
     pub cache_dir: Option<PathBuf>,
+    /// Refuse the run up front when its memory estimate exceeds this many MB (default: the
+    /// memory the system has available at the start).
+    #[arg(long)]
+    pub max_memory: Option<f64>,
     /// Output directory.
     #[arg(long, default_value = "out/synth")]
     pub out: PathBuf,
@@ -116,6 +120,12 @@ pub fn main(args: Args) -> Result<serde_json::Value> {
     opts.plan = plan;
     opts.style_texel_size = args.style_texel_size;
     opts.cache_dir = args.cache_dir;
+    if let Some(m) = args.max_memory {
+        if !(m.is_finite() && m > 0.0) {
+            return Err(Error::input("--max-memory", format!("must be a positive number of MB, got {m}")));
+        }
+    }
+    opts.max_memory_mb = args.max_memory;
     opts.lr = args.lr;
     opts.milestones = milestones;
     opts.seed = args.seed;

@@ -8,6 +8,7 @@
 //! - [`pyramid`]: coarse-to-fine runs (`--scales`, `--pyramid`): the plan, the learning-rate
 //!   rule across scales, the coarser tables through the cache.
 //! - [`transfer`]: a texture from one resolution's texels to the next one's.
+//! - [`memory`]: the run's memory estimate, checked before anything runs.
 //!
 //! Defaults follow the reference code (REFERENCE-NOTES.md): every conv and pool output, texels
 //! initialized uniform in [0, 0.2] (seeded), Adam lr 0.1 halved after steps 200 and 400, 500
@@ -18,6 +19,7 @@ pub mod adam;
 pub mod checkpoint;
 pub mod cli;
 pub mod image_io;
+pub mod memory;
 pub mod plot;
 pub mod pyramid;
 pub mod transfer;
@@ -61,6 +63,9 @@ pub struct Options {
     pub style_texel_size: Option<f64>,
     /// Cache of the coarser tables (default: the one the precompute file lives in).
     pub cache_dir: Option<PathBuf>,
+    /// Refuse a run whose memory estimate exceeds this many MB (default: what the system has
+    /// available when the run starts).
+    pub max_memory_mb: Option<f64>,
 }
 
 impl Options {
@@ -84,6 +89,7 @@ impl Options {
             plan: None,
             style_texel_size: None,
             cache_dir: None,
+            max_memory_mb: None,
         }
     }
 }
@@ -106,6 +112,8 @@ pub struct Outcome {
     pub losses: Vec<f64>,
     /// Resolution of each scale run (one entry for a single-scale run).
     pub scales: Vec<u32>,
+    /// The memory estimate the run was checked against (MB, the largest scale's).
+    pub memory_estimate_mb: f64,
 }
 
 impl Outcome {
@@ -124,6 +132,7 @@ impl Outcome {
             "seconds": self.seconds,
             "seconds_per_step": self.seconds_per_step,
             "scales": self.scales,
+            "memory_estimate_mb": self.memory_estimate_mb,
         })
     }
 }
@@ -284,6 +293,15 @@ pub fn run(opts: &Options) -> Result<Outcome> {
             return Err(Error::input(p.path(), "has no used texels"));
         }
     }
+    // Memory, before anything is computed or written: the largest scale's estimate.
+    let mut est = memory::Estimate::default();
+    for p in &pres {
+        let e = memory::estimate(&net, p)?;
+        if e.total() > est.total() {
+            est = e;
+        }
+    }
+    memory::check(&opts.precompute, finest, &est, opts.max_memory_mb)?;
     let mut targets = Vec::with_capacity(plan.len());
     for (p, &r) in pres.iter().zip(&plan.resolutions) {
         targets.push(style_targets(&net, &opts.style, style_factor(opts, p, r, finest)?)?);
@@ -414,5 +432,6 @@ pub fn run(opts: &Options) -> Result<Outcome> {
         seconds_per_step: if steps_run > 0 { loop_seconds / steps_run as f64 } else { 0.0 },
         losses: state.losses,
         scales: plan.resolutions.clone(),
+        memory_estimate_mb: est.total_mb(),
     })
 }
