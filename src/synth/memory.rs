@@ -3,9 +3,11 @@
 //! swapping or being killed hours in.
 //!
 //! The estimate adds: the engine's activation and gradient peak ([`CpuEngine::peak_bytes`],
-//! which replays the engine's own allocation policy), the table sections the engine reads
-//! (mapped, but resident once touched), the per-texel optimizer state (texels, gradient, two
-//! Adam moments), the written texture, and the network's packed weights.
+//! which replays the engine's own allocation policy), the whole tables file (it is mapped, and
+//! opening it hashes every byte, so every page is resident; the sections the engine reads are
+//! [`table_bytes`], about 430 B per texel, the rest could be released after the check), the
+//! per-texel optimizer state (texels, gradient, two Adam moments), the written texture, and the
+//! network's packed weights.
 
 use crate::engine::network::Stage;
 use crate::engine::{CpuEngine, Domain, Network};
@@ -65,7 +67,7 @@ pub fn estimate(net: &Network, pre: &Precompute) -> Result<Estimate> {
     // the packed weights (forward and backward layouts) and, while packing, the loaded ones.
     let state = n * 3 * 4 * 4;
     let texture = w * h * 3 * 4 + w * h * 3;
-    Ok(Estimate { activations, tables: table_bytes(&tables), other: state + texture + weights + weights / 2 + BASE_BYTES })
+    Ok(Estimate { activations, tables: (pre.header().file_bytes as usize).max(table_bytes(&tables)), other: state + texture + weights + weights / 2 + BASE_BYTES })
 }
 
 /// Memory the system can give a new process now (`MemAvailable`), if the platform says.

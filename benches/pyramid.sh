@@ -1,0 +1,120 @@
+#!/usr/bin/env bash
+# `make bench-pyramid`: coarse-to-fine synthesis against single-scale, measured in one run.
+#   quality/time: bunny at RES² (512), for each style (pebbles, starry_night): single-scale
+#                 SINGLE_STEPS (500) steps vs `--scales RES/4,RES/2,RES --steps PYRAMID_STEPS`
+#                 (400,150,100, the --pyramid preset): wall time and final loss at RES² (the same
+#                 loss: synth's final_loss is measured at the finest scale with the same exemplar),
+#                 as ratios; one render sheet of both textures per style (`render --compare`).
+#   per texel:    s/step per texel on the bunny at each of SPEED_RES (256 512 1024 2048),
+#                 SPEED_STEPS (3) steps each, ratios to the first.
+#   big:          bunny BIG_RES² (1024) with the pyramid preset: synth's total wall time (coarser
+#                 tables included when not cached yet) and peak RSS.
+#   huge:         bunny HUGE_RES² (2048): peak RSS and s/step of HUGE_STEPS (2) single-scale
+#                 steps (the finest scale of a pyramid), beside synth's up-front estimate.
+# One unwrap of the bunny (packed for UNWRAP_RES², default 1024) serves every resolution.
+# Every figure is from this one run. Reduced settings (to validate or on a busy machine), e.g.:
+#   make bench-pyramid RES=128 SINGLE_STEPS=30 PYRAMID_STEPS=24,9,6 SPEED_RES="64 128 256" \
+#        BIG_RES=256 HUGE_RES=512 UNWRAP_RES=256
+# Usage: pyramid.sh BIN_DIR WEIGHTS CACHE OUT_DIR
+set -euo pipefail
+bin=$1 weights=$2 cache=$3 outdir=$4
+res=${RES:-512}
+single=${SINGLE_STEPS:-500}
+pyr=${PYRAMID_STEPS:-400,150,100}
+styles=${STYLES:-pebbles.jpg starry_night.jpg}
+speed_res=${SPEED_RES:-256 512 1024 2048}
+speed_steps=${SPEED_STEPS:-3}
+big=${BIG_RES:-1024}
+huge=${HUGE_RES:-2048}
+huge_steps=${HUGE_STEPS:-2}
+unwrap_res=${UNWRAP_RES:-1024}
+threads=${THREADS:-$(nproc)}
+assets=${ASSETS:-../shared/assets}
+mesh=$assets/meshes/stanford-bunny.obj
+field() { python3 -c 'import json,sys; print(json.loads(sys.argv[1])[sys.argv[2]])' "$1" "$2"; }
+mkdir -p "$outdir"
+log=$outdir/runs.jsonl
+: > "$log"
+
+# One unwrap (packed for UNWRAP_RES², 1024) serves every resolution, as it serves a pyramid.
+tables() { # RES -> path of the bunny's tables at RES², cached
+    local u p
+    u=$("$bin/unwrap" "$mesh" --resolution "$unwrap_res" --cache-dir "$cache" 2>/dev/null)
+    p=$("$bin/precompute" "$(field "$u" obj)" --resolution "$1" --levels 6 --cache-dir "$cache" 2>/dev/null)
+    echo "$p" > "$outdir/tables_$1.json"
+    field "$p" path
+}
+# synth NAME ARGS… : run synth under a peak-RSS meter; its JSON line + rss_mb + wall go to the log.
+synth() {
+    local name=$1
+    shift
+    python3 - "$name" "$bin/synth" "$@" --threads "$threads" --quiet >> "$log" <<'PY'
+import json, resource, subprocess, sys, time
+t = time.time()
+r = subprocess.run(sys.argv[2:], check=True, stdout=subprocess.PIPE)
+j = json.loads(r.stdout)
+j["name"] = sys.argv[1]
+j["wall"] = time.time() - t
+j["rss_mb"] = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
+print(json.dumps(j))
+PY
+}
+
+echo "bench-pyramid: tables (cached)" >&2
+t=$(tables "$res")
+r4=$((res / 4)) r2=$((res / 2))
+# The coarser tables of the same unwrap, made once before timing (synth would make them too).
+"$bin/synth" "$t" "$assets/styles/pebbles.jpg" --weights "$weights" --scales "$r4,$r2,$res" --steps 1,1,1 \
+    --quiet --out "$outdir/warm" --threads "$threads" > /dev/null
+for st in $styles; do
+    name=${st%.*}
+    echo "bench-pyramid: $name at $res²: single $single steps, pyramid $r4,$r2,$res x $pyr" >&2
+    synth "single_$name" "$t" "$assets/styles/$st" --weights "$weights" --steps "$single" --out "$outdir/single_$name"
+    synth "pyramid_$name" "$t" "$assets/styles/$st" --weights "$weights" --scales "$r4,$r2,$res" --steps "$pyr" --out "$outdir/pyramid_$name"
+    "$bin/render" --compare "$outdir/single_$name" "$outdir/pyramid_$name" --views 4 --size 256 \
+        --out "$outdir/compare_$name" > "$outdir/compare_$name.json" 2>/dev/null
+done
+
+for r in $speed_res; do
+    echo "bench-pyramid: s/step at $r²" >&2
+    tr=$(tables "$r")
+    synth "speed_$r" "$tr" "$assets/styles/pebbles.jpg" --weights "$weights" --steps "$speed_steps" --checkpoint-every 0 --out "$outdir/speed_$r"
+done
+
+echo "bench-pyramid: pyramid preset at $big²" >&2
+tb=$(tables "$big")
+synth "big" "$tb" "$assets/styles/pebbles.jpg" --weights "$weights" --pyramid --out "$outdir/big"
+
+echo "bench-pyramid: $huge², $huge_steps steps" >&2
+th=$(tables "$huge")
+synth "huge" "$th" "$assets/styles/pebbles.jpg" --weights "$weights" --steps "$huge_steps" --checkpoint-every 0 --out "$outdir/huge"
+
+python3 - "$log" "$outdir" "$threads" <<'PY'
+import json, sys
+runs = {j["name"]: j for j in map(json.loads, open(sys.argv[1]))}
+out, threads = sys.argv[2], sys.argv[3]
+texels = lambda r: json.load(open(f"{out}/tables_{r}.json"))["texels"]
+print(f"| figure ({threads} threads) | pyramid | baseline | ratio |")
+print("| --- | --- | --- | --- |")
+for n in sorted(k[len("single_"):] for k in runs if k.startswith("single_")):
+    s, p = runs[f"single_{n}"], runs[f"pyramid_{n}"]
+    sc = "→".join(map(str, p["scales"]))
+    print(f"| {n}: wall time, {sc} × {p['steps']} steps vs single {s['steps']} | {p['seconds']:.1f} s | {s['seconds']:.1f} s | {p['seconds']/s['seconds']:.2f}x |")
+    print(f"| {n}: final loss at {p['scales'][-1]}² | {p['final_loss']:.4e} | {s['final_loss']:.4e} | {p['final_loss']/s['final_loss']:.2f}x |")
+    print(f"| {n}: render sheet | {out}/compare_{n}/ (rows: single, pyramid) | | |")
+speed = sorted((int(k[6:]), v) for k, v in runs.items() if k.startswith("speed_"))
+if speed:
+    r0, v0 = speed[0]
+    base = v0["seconds_per_step"] / texels(r0)
+    for r, v in speed:
+        pt = v["seconds_per_step"] / texels(r)
+        est = v.get("memory_estimate_mb")
+        est = f", estimate {est:.0f} MB" if est else ""
+        print(f"| s/step per texel at {r}² ({texels(r)} texels, {v['seconds_per_step']:.3f} s/step, peak RSS {v['rss_mb']:.0f} MB{est}) | {pt*1e6:.3f} µs | {r0}²: {base*1e6:.3f} µs | {pt/base:.2f}x |")
+b = runs["big"]
+print(f"| bunny {b['scales'][-1]}², --pyramid ({'→'.join(map(str, b['scales']))}, {b['steps']} steps): total wall time | {b['seconds']:.0f} s ({b['seconds']/60:.1f} min) | goal 15 min | {b['seconds']/900:.2f}x |")
+print(f"| same run: peak RSS | {b['rss_mb']:.0f} MB | | |")
+h = runs["huge"]
+print(f"| bunny {h['scales'][-1]}² ({texels(h['scales'][-1])} texels): peak RSS (synth's estimate {h.get('memory_estimate_mb', 0):.0f} MB) | {h['rss_mb']:.0f} MB | goal 4096 MB | {h['rss_mb']/4096:.2f}x |")
+print(f"| same run: s/step | {h['seconds_per_step']:.2f} s | | |")
+PY
