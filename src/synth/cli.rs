@@ -104,7 +104,8 @@ pub fn main(args: Args) -> Result<serde_json::Value> {
         None => vec![500],
     };
     let plan = if args.pyramid || args.scales.is_some() {
-        let finest = crate::precompute::Precompute::open(&args.precompute)?.header().width;
+        // Only the header is needed here; `run` opens and verifies the file.
+        let finest = crate::precompute::Precompute::open_unverified(&args.precompute)?.header().width;
         Some(match &args.scales {
             Some(r) => super::pyramid::Plan { resolutions: super::pyramid::parse_list(r, "--scales")?, steps: steps.clone() },
             None if args.steps.is_none() => super::pyramid::Plan::preset(finest, None),
