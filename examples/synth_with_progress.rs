@@ -16,7 +16,7 @@
 use std::path::PathBuf;
 use surftex::engine::{CpuEngine, Domain, LayerSet, Network};
 use surftex::precompute::Precompute;
-use surftex::synth::{self, adam::Adam, checkpoint::Checkpoint, image_io};
+use surftex::synth::{self, checkpoint::Checkpoint, image_io};
 use surftex::weights::Vgg;
 use surftex::Error;
 
@@ -44,14 +44,8 @@ fn main() {
         // The same network walking the surface tables instead of a pixel grid.
         let mut engine = CpuEngine::new(&net, Domain::Surface(tables.clone()))?;
         let n = tables.levels[0].count;
-        let mut state = Checkpoint {
-            step: 0,
-            texels: synth::initial_texels(n, 0),
-            adam: Adam::new(n * 3),
-            losses: Vec::new(),
-            loss_parts: Vec::new(),
-            fingerprint: String::new(), // only checked when resuming from a checkpoint file
-        };
+        // fingerprint: only checked when resuming from a checkpoint file.
+        let mut state = Checkpoint::fresh(synth::initial_texels(n, 0), String::new());
         // The reference schedule: lr 0.1, halved after steps 200 and 400.
         synth::optimize(&mut engine, &targets, &mut state, steps, 0.1, &[200, 400], |s| {
             eprintln!("step {}/{steps}: style loss {:.4e}", s.step, s.losses.last().copied().unwrap_or(f64::NAN));

@@ -277,10 +277,10 @@ fn style_transfer_keeps_the_content_while_the_style_loss_falls() {
     // A content weight above the reference's 1e3: in a 30-step test the texture is still near
     // its start (the content) at 1e3, with or without the term; at 1e5 the term visibly holds it.
     let (out, r) = run(1e5, "out");
-    // loss.csv: step,loss,style,content; the first step starts from the content itself.
+    // loss.csv: step,loss,scale,style,content; the first step starts from the content itself.
     let csv = std::fs::read_to_string(&out.loss_csv).unwrap();
     let rows: Vec<Vec<f64>> = csv.lines().skip(1).map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
-    assert_eq!(csv.lines().next(), Some("step,loss,style,content"));
+    assert_eq!(csv.lines().next(), Some("step,loss,scale,style,content"));
     assert_eq!(rows.len(), 30);
     assert_eq!(rows[0][3], 0.0, "texture starts from the content");
     assert!(rows.iter().all(|r| (r[1] - r[2] - r[3]).abs() <= 1e-6 * r[1]), "loss = style + content");

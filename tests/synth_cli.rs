@@ -67,7 +67,7 @@ fn outputs_resume_and_thread_count_independence() {
     assert!(sr > 0.0 && (sr - ir).abs() < 1e-3 * sr, "synth says {sr}, inspect {ir}");
     let csv = std::fs::read_to_string(a.join("loss.csv")).unwrap();
     let rows: Vec<&str> = csv.lines().collect();
-    assert_eq!(rows[0], "step,loss");
+    assert_eq!(rows[0], "step,loss,scale");
     assert_eq!(rows.len(), 7);
     assert!(gltf::Gltf::from_slice(&std::fs::read(a.join("mesh.glb")).unwrap()).is_ok());
 

@@ -35,21 +35,6 @@ pub fn prepare(opts: &ContentOptions, pre: &Precompute) -> Result<Prepared> {
     Ok(Prepared { texels, seconds: start.elapsed().as_secs_f64() })
 }
 
-/// `loss.csv` of a style transfer: `step,loss,style,content` (each step's loss before its
-/// update; loss = style + content).
-pub fn write_loss_csv(path: &Path, state: &Checkpoint) -> Result<PathBuf> {
-    if state.loss_parts.len() != state.losses.len() {
-        return Err(Error::Internal("loss parts do not match the loss history".into()));
-    }
-    atomic::write_with(path, |w| {
-        writeln!(w, "step,loss,style,content")?;
-        for (i, (l, [s, c])) in state.losses.iter().zip(&state.loss_parts).enumerate() {
-            writeln!(w, "{i},{l:.9e},{s:.9e},{c:.9e}")?;
-        }
-        Ok(())
-    })
-}
-
 /// Write what the content adds to the outputs (`ao.png` for `ao`) and describe it.
 pub fn outputs(
     c: &Prepared,
