@@ -10,7 +10,7 @@ use std::time::Instant;
 use surftex::engine::{CpuEngine, Domain, Engine, LayerSet, Network};
 use surftex::limits::Limits;
 use surftex::precompute::Precompute;
-use surftex::synth::{adam::Adam, checkpoint::Checkpoint, initial_texels, optimize};
+use surftex::synth::{checkpoint::Checkpoint, initial_texels, optimize};
 use surftex::weights::Vgg;
 
 fn median(mut t: Vec<f64>) -> f64 {
@@ -47,7 +47,7 @@ fn main() {
     let n = tables.levels[0].count;
     let mut engine = CpuEngine::new(&net, Domain::Surface(tables.clone())).unwrap();
     let targets = engine.grams(&initial_texels(n, 7).iter().map(|v| v * 5.0).collect::<Vec<_>>()).unwrap();
-    let mut state = Checkpoint { step: 0, texels: initial_texels(n, 0), adam: Adam::new(n * 3), losses: vec![], fingerprint: String::new() };
+    let mut state = Checkpoint::fresh(initial_texels(n, 0), String::new());
     let mut times = Vec::new();
     let mut last = Instant::now();
     optimize(&mut engine, &targets, &mut state, steps + 1, 0.1, &[], |_| {

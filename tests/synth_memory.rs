@@ -7,7 +7,7 @@ mod synth_util;
 
 use engine_util::*;
 use std::process::Command;
-use surftex::engine::{CpuEngine, Domain, Engine, LayerSet, Network};
+use surftex::engine::{CpuEngine, Domain, Engine, LayerSet, Network, Objective};
 
 #[test]
 fn predicted_activation_peak_is_the_engines_high_water_mark() {
@@ -22,7 +22,7 @@ fn predicted_activation_peak_is_the_engines_high_water_mark() {
             let (x, t) = (random_image(n, 5), random_image(n, 6));
             let targets = engine.grams(&t).unwrap();
             let mut g = vec![0.0f32; n * 3];
-            engine.loss_grad(&x, &targets, &mut g).unwrap();
+            engine.loss_grad(&x, &Objective::style(&targets), &mut g).unwrap();
             assert_eq!(engine.high_water_floats(), engine.activation_peak_floats(), "threshold {threshold}");
             assert!(engine.peak_bytes() >= engine.activation_peak_floats() * 4);
         }

@@ -90,7 +90,7 @@ fn transfer_on_a_flat_grid_is_bilinear_2x_upsampling() {
     let tmp = tempfile::tempdir().unwrap();
     let (coarse, fine) = (tables(&m, 8, tmp.path()), tables(&m, 16, tmp.path()));
     assert_eq!((coarse.tables().levels[0].count, fine.tables().levels[0].count), (64, 256), "a full grid");
-    let rgb: Vec<f32> = (0..64 * 3).map(|i| ((i as f32 * 0.618).fract() * 0.9 + 0.05)).collect();
+    let rgb: Vec<f32> = (0..64 * 3).map(|i| (i as f32 * 0.618).fract() * 0.9 + 0.05).collect();
     let got = dense(&fine, &up(&coarse, &rgb, &fine));
     let want = bilinear_2x(&dense(&coarse, &rgb), 8, 8);
     for (i, (g, w)) in got.iter().zip(&want).enumerate() {

@@ -1,15 +1,14 @@
-//! Style transfer inside a synth run (`--content`): the content texels, the `loss.csv` with
-//! its style and content columns, `ao.png` when the content is the baked AO, and the run's
-//! `content` JSON object.
+//! Style transfer inside a synth run (`--content`): the content texels, `ao.png` when the
+//! content is the baked AO, and the run's `content` JSON object (the loss's style and content
+//! columns of `loss.csv` are written by [`super::run`] with the rest of the log).
 
-use super::checkpoint::Checkpoint;
 use super::{image_io, ContentOptions};
 use crate::atomic;
 use crate::content::{self, Source};
 use crate::error::{Error, Result};
 use crate::precompute::Precompute;
 use crate::tables::SurfaceTables;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 /// The content of a run, computed before anything is written.
