@@ -1,4 +1,5 @@
-//! `precompute UNWRAPPED [--resolution N] [--levels L] [--tangents paper|vertex] [--cache-dir D]`:
+//! `precompute UNWRAPPED [--resolution N] [--levels L] [--tangents paper|vertex|smooth|direction:X,Y,Z]
+//! [--tangent-curvature-weight W] [--cache-dir D]`:
 //! the surface-CNN tables of an unwrapped mesh, as one file in the cache.
 use clap::Parser;
 use std::path::PathBuf;
@@ -15,26 +16,38 @@ struct Args {
     /// Texel levels (VGG with 5 poolings needs 6).
     #[arg(long, default_value_t = 6)]
     levels: usize,
-    /// Tangent frames: the paper's fixed-vector rule, or per-vertex smoothed.
+    /// Tangent frames: `paper` (the paper's fixed-vector rule), `vertex` (per-vertex smoothed),
+    /// `smooth` (the smoothest field, Knöppel et al. 2013) or `direction:X,Y,Z` (a world
+    /// direction projected into each tangent plane).
     #[arg(long, default_value = "paper", value_parser = parse_rule)]
     tangents: TangentRule,
+    /// With `--tangents smooth`: pull the field towards the least-curvature principal
+    /// directions with this weight (0: the smoothest field; 1–10: noticeable; larger: follows
+    /// curvature wherever the surface is anisotropic).
+    #[arg(long)]
+    tangent_curvature_weight: Option<f64>,
     /// Cache directory (default $SURFTEX_CACHE, else ./cache).
     #[arg(long)]
     cache_dir: Option<PathBuf>,
 }
 
 fn parse_rule(s: &str) -> Result<TangentRule, String> {
-    TangentRule::parse(s).ok_or_else(|| format!("unknown tangent rule {s:?} (paper, vertex)"))
+    TangentRule::parse_spec(s)
 }
 
 fn main() {
     let a = Args::parse();
-    let req = cli::Request {
+    let tangents = match (a.tangents, a.tangent_curvature_weight) {
+        (TangentRule::Smooth { .. }, Some(w)) => TangentRule::parse_spec(&format!("smooth:curvature={w}")),
+        (_, Some(_)) => Err("--tangent-curvature-weight needs --tangents smooth".to_string()),
+        (r, None) => Ok(r),
+    };
+    let req = tangents.map(|tangents| cli::Request {
         unwrapped: a.unwrapped,
         resolution: a.resolution,
         levels: a.levels,
-        tangents: a.tangents,
+        tangents,
         cache_dir: a.cache_dir,
-    };
-    surftex::cli::run("precompute", move || cli::run(&req));
+    });
+    surftex::cli::run("precompute", move || cli::run(&req.map_err(|m| surftex::error::Error::input("precompute", m))?));
 }

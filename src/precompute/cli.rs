@@ -25,7 +25,7 @@ pub fn key(upstream: &str, params: &Params) -> String {
         .u64("width", params.width as u64)
         .u64("height", params.height as u64)
         .u64("levels", params.levels as u64)
-        .str("tangents", params.tangents.name())
+        .str("tangents", &params.tangents.spec())
         .finish()
 }
 
@@ -61,7 +61,7 @@ pub fn run(req: &Request) -> Result<serde_json::Value> {
             params.width,
             params.height,
             params.levels,
-            params.tangents.name()
+            params.tangents.spec()
         );
         let c = compute(&inp.mesh, &params).map_err(|e| match e {
             Error::Internal(m) => Error::input(&inp.obj, m),
@@ -92,7 +92,7 @@ pub fn run(req: &Request) -> Result<serde_json::Value> {
         "upstream": inp.upstream_key,
         "resolution": params.width,
         "levels": params.levels,
-        "tangents": params.tangents.name(),
+        "tangents": params.tangents.spec(),
         "texels": groups[0],
         "groups": groups,
         "invalid_taps": stats.iter().map(|s| s.failed).collect::<Vec<_>>(),

@@ -1,7 +1,10 @@
 //! `inspect` on a precompute file: a summary from the header and small sections only (the file
 //! is mapped, not read), `--verify` (payload hash and table consistency), `--export DIR` (NumPy
 //! arrays, listed in `docs/precompute-format.md`) and `--png DIR` (pictures on the UV layout).
+//! The summary includes the tangent field's roughness per level and its singular points
+//! ([`super::field::measure`] defines both); `--png` marks the singular points on `tangent.png`.
 
+use super::field::measure;
 use super::file::{DType, Precompute};
 use crate::error::{Error, Result};
 use crate::tables::TAPS;
@@ -46,7 +49,8 @@ fn summary(p: &Precompute) -> Result<serde_json::Value> {
     let used_pct = 100.0 * n0 as f64 / (h.width as f64 * h.height as f64);
     let meta = p.meta();
     let mut levels = Vec::new();
-    eprintln!("precompute {} ({}x{}, {} levels, tangents {})", h.key, h.width, h.height, h.levels, h.tangents.name());
+    let spec = meta["tangents"].as_str().map(str::to_string).unwrap_or_else(|| h.tangents.spec());
+    eprintln!("precompute {} ({}x{}, {} levels, tangents {})", h.key, h.width, h.height, h.levels, spec);
     eprintln!("  texels {n0} ({used_pct:.1}% of the UV square), texel size {}", meta["texel_size"][0]);
     for (l, lv) in t.levels.iter().enumerate() {
         let st = stats.get(l).copied().unwrap_or_default();
@@ -84,6 +88,16 @@ fn summary(p: &Precompute) -> Result<serde_json::Value> {
     big.sort_by(|a, b| b.nbytes.cmp(&a.nbytes));
     let bigs: Vec<String> = big.iter().take(6).map(|s| format!("{} {:.1} MB", s.name, s.nbytes as f64 / 1e6)).collect();
     eprintln!("  {} sections, {:.1} MB; largest: {}", sections.len(), total as f64 / 1e6, bigs.join(", "));
+    let rough = measure::roughness(p)?;
+    let sing = measure::singularities(p)?;
+    let rs: Vec<String> = rough.iter().map(|r| format!("{r:.2}")).collect();
+    eprintln!("  tangent field: roughness per level (deg) {}", rs.join(" "));
+    eprintln!(
+        "  tangent field: {} singular points (index sum {}): {}",
+        sing.len(),
+        sing.iter().map(|s| s.index as i64).sum::<i64>(),
+        sing.iter().take(8).map(|s| format!("{:+} at texel ({}, {})", s.index, s.pixel[0], s.pixel[1])).collect::<Vec<_>>().join(", ")
+    );
     Ok(json!({
         "kind": "precompute",
         "path": p.path().display().to_string(),
@@ -92,7 +106,8 @@ fn summary(p: &Precompute) -> Result<serde_json::Value> {
         "format_version": h.version,
         "width": h.width,
         "height": h.height,
-        "tangents": h.tangents.name(),
+        "tangents": spec,
+        "tangent_field": measure::summary_json(&rough, &sing),
         "texels": n0,
         "used_uv_percent": used_pct,
         "groups": t.levels.iter().map(|l| l.count).collect::<Vec<_>>(),
@@ -100,6 +115,22 @@ fn summary(p: &Precompute) -> Result<serde_json::Value> {
         "file_bytes": h.file_bytes,
         "sections": sections,
     }))
+}
+
+/// Mark a singular point (between texel `px` and its right/lower neighbours) with a ring of
+/// radius 3: white for positive indices, black for negative ones.
+fn mark(img: &mut image::RgbImage, px: [u32; 2], index: i32) {
+    let c = if index > 0 { image::Rgb([255, 255, 255]) } else { image::Rgb([0, 0, 0]) };
+    let (cx, cy) = (px[0] as i64 + 1, px[1] as i64 + 1);
+    for dy in -3i64..=2 {
+        for dx in -3i64..=2 {
+            let ring = dx == -3 || dx == 2 || dy == -3 || dy == 2;
+            let (x, y) = (cx + dx, cy + dy);
+            if ring && x >= 0 && y >= 0 && (x as u32) < img.width() && (y as u32) < img.height() {
+                img.put_pixel(x as u32, y as u32, c);
+            }
+        }
+    }
 }
 
 /// Group sizes binned by powers of two: (lower bound, groups).
@@ -212,6 +243,9 @@ fn pictures(p: &Precompute, dir: &Path) -> Result<Vec<PathBuf>> {
     for (i, px) in t.texel_pixel.iter().enumerate() {
         let c = |x: f32| ((x * 0.5 + 0.5).clamp(0.0, 1.0) * 255.0) as u8;
         tan.put_pixel(px[0], px[1], image::Rgb([c(frame[9 * i]), c(frame[9 * i + 1]), c(frame[9 * i + 2])]));
+    }
+    for s in measure::singularities(p)? {
+        mark(&mut tan, s.pixel, s.index);
     }
     save("tangent.png", tan)?;
     let land = p.get::<f32>("level0_landing")?;

@@ -3,7 +3,7 @@
 //!
 //! The stages, each in its module:
 //! 1. [`texels`]: rasterize the UV layout (coverage rule there), texel size s (median rule);
-//! 2. [`frames`]: tangent frames per texel (paper | vertex);
+//! 2. [`frames`]: tangent frames per texel (paper | vertex | smooth, from [`field`] | direction);
 //! 3. [`trace`] + [`taps`]: level-0 geodesic walks and bilinear taps, failure replacement;
 //! 4. [`graph`]: the texel graph per level;
 //! 5. [`pooling`]: voxel × connected-component groups and their representatives;
@@ -14,6 +14,7 @@
 
 pub mod cli;
 pub mod deeper;
+pub mod field;
 pub mod file;
 pub mod frames;
 pub mod graph;
@@ -37,40 +38,89 @@ pub use file::{Precompute, FORMAT_VERSION, MAGIC};
 pub use inspect::{inspect, InspectOptions};
 
 /// How tangent frames are chosen.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum TangentRule {
     /// The paper's: Gram–Schmidt of a fixed vector against N.
     Paper,
     /// The reference code's: area-weighted face tangents per vertex, interpolated.
     Vertex,
+    /// The smoothest unit field (Knöppel et al. 2013, n = 1) on the vertices, interpolated;
+    /// pulled towards least-curvature directions with `curvature_weight` (0: none).
+    Smooth { curvature_weight: f64 },
+    /// A world direction (unit) projected into each tangent plane, with a continuous fallback
+    /// where it is nearly normal ([`frames::direction_tangent`]).
+    Direction([f64; 3]),
 }
 
 impl TangentRule {
+    /// The rule's kind (`paper`, `vertex`, `smooth`, `direction`).
     pub fn name(self) -> &'static str {
         match self {
             TangentRule::Paper => "paper",
             TangentRule::Vertex => "vertex",
+            TangentRule::Smooth { .. } => "smooth",
+            TangentRule::Direction(_) => "direction",
         }
     }
+    /// The rule with its parameters, as `--tangents` takes it and the cache key and meta hold it:
+    /// `paper`, `vertex`, `smooth`, `smooth:curvature=W`, `direction:X,Y,Z` (unit, as parsed).
+    pub fn spec(self) -> String {
+        match self {
+            TangentRule::Smooth { curvature_weight } if curvature_weight != 0.0 => format!("smooth:curvature={curvature_weight}"),
+            TangentRule::Direction([x, y, z]) => format!("direction:{x},{y},{z}"),
+            r => r.name().to_string(),
+        }
+    }
+    /// The kind's code in the file header (parameters are in the `meta` section).
     pub fn code(self) -> u32 {
         match self {
             TangentRule::Paper => 0,
             TangentRule::Vertex => 1,
+            TangentRule::Smooth { .. } => 2,
+            TangentRule::Direction(_) => 3,
         }
     }
+    /// The kind of a header code, with default parameters (the file's `meta` has the real ones).
     pub fn from_code(c: u32) -> Option<Self> {
         match c {
             0 => Some(TangentRule::Paper),
             1 => Some(TangentRule::Vertex),
+            2 => Some(TangentRule::Smooth { curvature_weight: 0.0 }),
+            3 => Some(TangentRule::Direction([0.0; 3])),
             _ => None,
         }
     }
     pub fn parse(s: &str) -> Option<Self> {
+        Self::parse_spec(s).ok()
+    }
+    /// Parse a [`TangentRule::spec`]; the message says what is wrong.
+    pub fn parse_spec(s: &str) -> std::result::Result<Self, String> {
+        let bad = || format!("unknown tangent rule {s:?} (paper, vertex, smooth, smooth:curvature=W, direction:X,Y,Z)");
         match s {
-            "paper" => Some(TangentRule::Paper),
-            "vertex" => Some(TangentRule::Vertex),
-            _ => None,
+            "paper" => return Ok(TangentRule::Paper),
+            "vertex" => return Ok(TangentRule::Vertex),
+            "smooth" => return Ok(TangentRule::Smooth { curvature_weight: 0.0 }),
+            _ => {}
         }
+        if let Some(w) = s.strip_prefix("smooth:curvature=") {
+            let w: f64 = w.trim().parse().map_err(|_| bad())?;
+            if !(w.is_finite() && w >= 0.0) {
+                return Err(format!("tangent curvature weight {w} must be finite and >= 0"));
+            }
+            return Ok(TangentRule::Smooth { curvature_weight: w });
+        }
+        if let Some(d) = s.strip_prefix("direction:") {
+            let v: Vec<f64> = d.split(',').map(|x| x.trim().parse::<f64>()).collect::<std::result::Result<_, _>>().map_err(|_| bad())?;
+            let v = match v.as_slice() {
+                &[x, y, z] => DVec3::new(x, y, z),
+                _ => return Err(format!("direction {d:?} needs three comma-separated numbers X,Y,Z")),
+            };
+            return match v.try_normalize() {
+                Some(u) if v.is_finite() => Ok(TangentRule::Direction(u.to_array())),
+                _ => Err(format!("direction {d:?} must be finite and non-zero")),
+            };
+        }
+        Err(bad())
     }
 }
 
@@ -138,6 +188,9 @@ pub struct Computed {
     pub stats: Vec<LevelStats>,
     /// Wall time of each phase (name, seconds), for the log and the benchmark.
     pub timings: Vec<(String, f64)>,
+    /// How the tangent field was made (solver figures, fallbacks), for meta; null for the
+    /// rules without a solve.
+    pub tangent_report: serde_json::Value,
 }
 
 struct Clock(std::time::Instant, Vec<(String, f64)>);
@@ -176,7 +229,7 @@ pub fn compute(mesh: &Mesh, params: &Params) -> Result<Computed> {
     let n = tex.pixel.len();
     let texel_chart: Vec<u32> = tex.point.iter().map(|p| face_chart[p.face as usize]).collect();
     let texel_position: Vec<DVec3> = tex.point.par_iter().map(|&p| surf.position(p)).collect();
-    let texel_frame = frames::frames(mesh, &surf, &tex.point, params.tangents);
+    let (texel_frame, tangent_report) = frames::frames_with_report(mesh, &surf, &topo.links, &tex.point, params.tangents);
     clock.lap("frames");
     let look = taps::Lookup { mesh, width: w, height: h, at_pixel: &tex.at_pixel, face_chart: &face_chart, texel_chart: &texel_chart };
 
@@ -297,5 +350,6 @@ pub fn compute(mesh: &Mesh, params: &Params) -> Result<Computed> {
         representative,
         stats,
         timings: clock.1,
+        tangent_report,
     })
 }
