@@ -16,7 +16,7 @@
 //! - [`TangentRule::Direction`]: the user's world direction d projected into the face plane,
 //!   with the continuous fallback of [`direction_tangent`].
 
-use super::field::{connection::Connection, smooth::smooth_field, VertexField};
+use super::field::{blend, connection::Connection, smooth::smooth_field, VertexField};
 use super::trace::{Surface, SurfacePoint};
 use super::TangentRule;
 use crate::mesh::{EdgeLink, Mesh};
@@ -118,6 +118,11 @@ pub fn frames_with_report(
         }
         _ => None,
     };
+    // The smooth rule's corner vectors, once per face (texels only blend them).
+    let corner_vectors: Vec<Option<[DVec3; 3]>> = match &field {
+        Some(f) => (0..mesh.triangles.len()).into_par_iter().map(|k| f.corner_vectors(mesh, k)).collect(),
+        None => Vec::new(),
+    };
     let fallback_axis = match rule {
         TangentRule::Direction(d) => direction_fallback_axis(DVec3::from_array(d)),
         _ => DVec3::ZERO,
@@ -143,10 +148,11 @@ pub fn frames_with_report(
                         face_t
                     }
                 }
-                TangentRule::Smooth { .. } => {
-                    let f = field.as_ref().expect("smooth field");
-                    f.tangent_at(mesh, p.face as usize, p.bary).map(|t| (t - n * t.dot(n)).normalize_or_zero()).filter(|t| *t != DVec3::ZERO).unwrap_or(face_t)
-                }
+                TangentRule::Smooth { .. } => corner_vectors[p.face as usize]
+                    .map(|v| blend(&v, p.bary))
+                    .map(|t| (t - n * t.dot(n)).normalize_or_zero())
+                    .filter(|t| *t != DVec3::ZERO)
+                    .unwrap_or(face_t),
                 TangentRule::Direction(d) => direction_tangent(n, DVec3::from_array(d), fallback_axis),
             };
             [t, n.cross(t), n]

@@ -44,17 +44,17 @@ impl VertexField {
     /// inside the face and vanishes only at a singular point, where the largest-weight corner's
     /// vector is used. `None` for a face that carries no field (degenerate).
     pub fn tangent_at(&self, mesh: &Mesh, f: usize, bary: [f64; 3]) -> Option<DVec3> {
+        self.corner_vectors(mesh, f).map(|v| blend(&v, bary))
+    }
+
+    /// The three vertex vectors of face f transported into its plane (what [`Self::tangent_at`]
+    /// blends; computed once per face by callers that sample many points).
+    pub fn corner_vectors(&self, mesh: &Mesh, f: usize) -> Option<[DVec3; 3]> {
         if !self.conn.face_ok[f] {
             return None;
         }
         let t = mesh.triangles[f];
-        let v: [DVec3; 3] = std::array::from_fn(|c| self.conn.to_face(mesh, f, c, self.angle[t[c] as usize]));
-        let blend = v[0] * bary[0] + v[1] * bary[1] + v[2] * bary[2];
-        if let Some(b) = blend.try_normalize().filter(|_| blend.length() > 1e-9) {
-            return Some(b);
-        }
-        let c = (0..3).max_by(|&a, &b| bary[a].total_cmp(&bary[b])).unwrap_or(0);
-        Some(v[c])
+        Some(std::array::from_fn(|c| self.conn.to_face(mesh, f, c, self.angle[t[c] as usize])))
     }
 
     /// Index of every face the field winds around (Σ over its edges of the field's turn against
@@ -79,4 +79,15 @@ impl VertexField {
         }
         out
     }
+}
+
+/// Barycentric blend of a face's three corner vectors, normalized (see
+/// [`VertexField::tangent_at`]).
+pub fn blend(v: &[DVec3; 3], bary: [f64; 3]) -> DVec3 {
+    let b = v[0] * bary[0] + v[1] * bary[1] + v[2] * bary[2];
+    if b.length() > 1e-9 {
+        return b.normalize();
+    }
+    let c = (0..3).max_by(|&x, &y| bary[x].total_cmp(&bary[y])).unwrap_or(0);
+    v[c]
 }

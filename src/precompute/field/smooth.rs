@@ -41,10 +41,13 @@ use serde_json::json;
 /// Lower clamp of the cotan weights (dimensionless).
 pub const MIN_WEIGHT: f64 = 1e-2;
 /// Inverse iterations at most; stop earlier once every component's Rayleigh quotient settles.
-pub const MAX_ITERATIONS: usize = 40;
-const MIN_ITERATIONS: usize = 4;
+/// (The Rayleigh quotient converges with the square of the vector's error, so 1e-6 leaves the
+/// field's angles about 1e-3 rad from the limit; a slow-converging component is one whose next
+/// eigenvector is almost as smooth, where any mixture of the two is as good a field.)
+pub const MAX_ITERATIONS: usize = 24;
+const MIN_ITERATIONS: usize = 3;
 /// Relative change of the Rayleigh quotients that ends the iteration.
-const TOLERANCE: f64 = 1e-10;
+const TOLERANCE: f64 = 1e-6;
 
 /// The smoothest unit field of `mesh` (faces: `face_ok`, normals `face_normal`), pulled towards
 /// least-curvature directions with `curvature_weight` (0: none). `fallback` is the 3D vector per
@@ -82,14 +85,18 @@ pub fn smooth_field(
             let opp = conn.alpha[3 * f + (c + 2) % 3];
             let w = (0.5 * opp.cos() / opp.sin().max(1e-12)).max(MIN_WEIGHT);
             // w |x_b − R x_a|²: diagonal w I on both, off-diagonal −w R (rows b, cols a) and −w Rᵀ.
+            // Only the lower triangle is stored (the factorization reads that side only).
             let (s, co) = conn.rho(f, c).sin_cos();
             diag[a] += w;
             diag[b] += w;
             let r = [[co, -s], [s, co]];
             for i in 0..2 {
                 for j in 0..2 {
-                    trip.push(Triplet::new(2 * b + i, 2 * a + j, -w * r[i][j]));
-                    trip.push(Triplet::new(2 * a + j, 2 * b + i, -w * r[i][j]));
+                    if b > a {
+                        trip.push(Triplet::new(2 * b + i, 2 * a + j, -w * r[i][j]));
+                    } else if a > b {
+                        trip.push(Triplet::new(2 * a + j, 2 * b + i, -w * r[i][j]));
+                    }
                 }
             }
         }
@@ -108,7 +115,7 @@ pub fn smooth_field(
             let (s, co) = (psi + std::f64::consts::FRAC_PI_2).sin_cos();
             let q = [co, s];
             for i in 0..2 {
-                for j in 0..2 {
+                for j in 0..=i {
                     trip.push(Triplet::new(2 * k + i, 2 * k + j, strength * q[i] * q[j]));
                 }
             }
@@ -150,6 +157,8 @@ pub fn smooth_field(
         trip.push(Triplet::new(2 * k + 1, 2 * k + 1, diag[k]));
     }
     let stiffness_len = trip.len();
+    // The shift is added as separate diagonal entries (summed by the assembly), so a retry with
+    // a larger one only replaces those.
     let mut factor = None;
     let mut shift = base_shift;
     for _ in 0..3 {
@@ -168,15 +177,13 @@ pub fn smooth_field(
         }
         shift *= 1e4;
     }
-    trip.truncate(stiffness_len);
+    drop(trip);
     let Some(llt) = factor else {
         eprintln!("precompute: smooth tangents: the connection Laplacian could not be factored; using the vertex rule");
         report["fallback"] = json!("factorization failed: vertex rule everywhere");
         fallback_all(&mut angle, &|_| true);
         return VertexField { conn, angle, report };
     };
-    // A + C (without the shift) for the Rayleigh quotients.
-    let stiff = SparseColMat::<usize, f64>::try_new_from_triplets(2 * n, 2 * n, &trip).ok();
     // Start: the fallback field, slightly perturbed by a fixed hash so it is never orthogonal
     // to the eigenvector by accident.
     let mut x = faer::Col::<f64>::zeros(2 * n);
@@ -196,9 +203,14 @@ pub fn smooth_field(
             y[2 * k + 1] = mass[k] * x[2 * k + 1];
         }
         llt.solve_in_place(&mut y);
+        // Per component: ‖y‖_M² and the Rayleigh quotient of y for A + C, which K y = M x gives
+        // for free: yᵀ(A + C)y / yᵀMy = yᵀMx / yᵀMy − shift.
         let mut norm = vec![0.0; comps];
+        let mut cross = vec![0.0; comps];
         for k in 0..n {
-            norm[label[k] as usize] += mass[k] * (y[2 * k] * y[2 * k] + y[2 * k + 1] * y[2 * k + 1]);
+            let c = label[k] as usize;
+            norm[c] += mass[k] * (y[2 * k] * y[2 * k] + y[2 * k + 1] * y[2 * k + 1]);
+            cross[c] += mass[k] * (y[2 * k] * x[2 * k] + y[2 * k + 1] * x[2 * k + 1]);
         }
         for k in 0..n {
             let s = norm[label[k] as usize].sqrt();
@@ -207,12 +219,7 @@ pub fn smooth_field(
             x[2 * k + 1] = y[2 * k + 1] * s;
         }
         iterations = it + 1;
-        let Some(stiff) = &stiff else { continue };
-        let ax = stiff * &x;
-        let mut next = vec![0.0; comps];
-        for k in 0..2 * n {
-            next[label[k / 2] as usize] += x[k] * ax[k];
-        }
+        let next: Vec<f64> = cross.iter().zip(&norm).map(|(c, m)| if *m > 0.0 { c / m - shift } else { 0.0 }).collect();
         let settled = next.iter().zip(&lambda).all(|(a, b)| (a - b).abs() <= TOLERANCE * a.abs().max(base_shift));
         lambda = next;
         if settled && iterations >= MIN_ITERATIONS {
