@@ -23,3 +23,11 @@ tangents-sheet: build
 	done
 	cd $(SHEET_OUT) && $(abspath $(BIN))/render --compare paper smooth direction-y --views 4 --size 320 --out sheet >/dev/null
 	@echo "tangents-sheet: $(SHEET_OUT)/sheet"
+
+# The same sheet with generated stripes (benches/stripes.py), the clearest view of orientation:
+# docs/tangents-stripes.png.
+.PHONY: tangents-sheet-stripes
+tangents-sheet-stripes:
+	@mkdir -p $(OUT)
+	python3 benches/stripes.py $(OUT)/stripes.png
+	$(MAKE) --no-print-directory tangents-sheet SHEET_STYLE=$(OUT)/stripes.png SHEET_OUT=$(OUT)/tangents-stripes SHEET_STEPS=150
