@@ -137,7 +137,16 @@ pub fn cache_root_of(tables: &Path, fallback: Option<&Path>) -> PathBuf {
 /// The tables' parameters, as the file's header records them.
 pub fn params_of(pre: &Precompute) -> Params {
     let h = pre.header();
-    Params { width: h.width, height: h.height, levels: h.levels as usize, tangents: h.tangents }
+    // The header holds the tangent rule's kind only; its parameters (a smooth field's
+    // curvature weight, a direction) are in meta's `tangents` spec. Without a readable spec the
+    // kind's defaults stand, and the key check in `tables_at` refuses a mismatch.
+    let tangents = pre
+        .meta()
+        .get("tangents")
+        .and_then(|v| v.as_str())
+        .and_then(|spec| crate::precompute::TangentRule::parse_spec(spec).ok())
+        .unwrap_or(h.tangents);
+    Params { width: h.width, height: h.height, levels: h.levels as usize, tangents }
 }
 
 /// The tables of the same unwrapped mesh at `resolution`², from the cache entry precompute
