@@ -9,6 +9,7 @@
 //! - [`cpu`]: the native engine: gather-into-a-tile + GEMM convolutions, tiled so no full im2col
 //!   is ever built, exact backward through the transposed tables (a gather, no scatter races).
 //! - [`gram`]: Gram matrices, the loss and its gradient w.r.t. the features.
+//! - [`gpu`]: the same network, loss, backward and Adam in wgpu compute shaders.
 //!
 //! Features are row-major `locations × channels` f32 throughout: a tap gathers one contiguous
 //! row, and Gram = FᵀF is one GEMM.
@@ -16,10 +17,12 @@
 pub mod cpu;
 pub mod domain;
 pub mod gemm;
+pub mod gpu;
 pub mod gram;
 pub mod network;
 
 pub use cpu::CpuEngine;
+pub use gpu::GpuEngine;
 pub use domain::Domain;
 pub use gram::Gram;
 pub use network::{LayerSet, Network};

@@ -1,0 +1,36 @@
+// Split-K Gram: partial[chunk] = F[rows of chunk]ᵀ · F[rows of chunk] (prefix of
+// gemm_core.wgsl; m = n = channels, k = rows per chunk, workgroup z = chunk). The partials
+// are summed in chunk order by gram_loss.wgsl: no float atomics, the same bits every run.
+
+struct Params {
+    m: u32, n: u32, k: u32, rows: u32,
+}
+@group(0) @binding(0) var<uniform> p: Params;
+@group(0) @binding(1) var<storage, read> f: array<f32>;
+@group(0) @binding(2) var<storage, read_write> partial: array<f32>;
+
+const A_K_FASTEST: bool = false;
+
+fn init_c(r: u32, c: u32) -> f32 {
+    return 0.0;
+}
+
+fn load_a(i: u32, k: u32) -> f32 {
+    let r = chunk * p.k + k;
+    if (r >= p.rows) {
+        return 0.0;
+    }
+    return f[r * p.m + i];
+}
+
+fn load_b(k: u32, j: u32) -> f32 {
+    let r = chunk * p.k + k;
+    if (r >= p.rows) {
+        return 0.0;
+    }
+    return f[r * p.n + j];
+}
+
+fn store_c(i: u32, j: u32, v: f32) {
+    partial[chunk * p.m * p.n + i * p.n + j] = v;
+}

@@ -1,0 +1,518 @@
+//! The GPU engine: the surface network, Gram loss, exact backward and Adam in wgpu compute
+//! shaders (`shaders/*.wgsl`), reading the same tables and weights as the CPU engine.
+//!
+//! - [`context`]: adapter choice (never a CPU adapter for `auto`) and the device.
+//! - [`kernels`]: the pipelines; one tiled GEMM core serves the convolutions (implicit GEMM:
+//!   the 3×3 surface gather happens while the A tile is loaded), the split-K Grams and the
+//!   feature gradients.
+//! - [`plan`]: every buffer of a step, sized and checked against the adapter's limits before
+//!   anything is allocated (the memory estimate).
+//!
+//! Everything is allocated and every bind group made once, in [`GpuEngine::new`]; a step is
+//! one command buffer (forward, Grams, loss, backward, Adam) and reads back only the per-layer
+//! losses. Every reduction has a fixed order (no float atomics), so the same inputs on the same
+//! adapter give the same bits run after run.
+
+pub mod context;
+pub mod kernels;
+pub mod plan;
+
+pub use context::{AdapterPolicy, GpuContext};
+
+use super::gram::Gram;
+use super::network::{Network, Stage};
+use super::{Engine, Loss};
+use crate::error::{Error, Result};
+use crate::tables::{SurfaceTables, TAPS};
+use crate::weights::Preprocessing;
+use kernels::{grid, Kernels, Pass, GEMM_TILE, GRAM_CHUNK, POINTWISE_GROUP};
+use plan::Plan;
+use wgpu::util::DeviceExt;
+
+/// One Adam update's coefficients (the caller keeps the step count and the schedule).
+#[derive(Clone, Copy, Debug)]
+pub struct AdamStep {
+    /// Bias-corrected learning rate of this update.
+    pub lr_t: f32,
+    pub beta1: f32,
+    pub beta2: f32,
+    pub eps: f32,
+    /// Clamp box of the texels.
+    pub lo: f32,
+    pub hi: f32,
+}
+
+/// A chosen layer's device buffers.
+struct LayerBufs {
+    channels: usize,
+    gram: wgpu::Buffer,
+    target: wgpu::Buffer,
+}
+
+/// The GPU engine of one network on one surface.
+pub struct GpuEngine {
+    ctx: GpuContext,
+    n0: usize,
+    layers: Vec<LayerBufs>,
+    texels: wgpu::Buffer,
+    adam_m: wgpu::Buffer,
+    adam_v: wgpu::Buffer,
+    grad: wgpu::Buffer,
+    loss: wgpu::Buffer,
+    adam_params: wgpu::Buffer,
+    forward: Vec<Pass>,
+    backward: Vec<Pass>,
+    adam: Pass,
+    /// Bytes of device memory the engine's buffers take.
+    pub device_bytes: u64,
+}
+
+fn storage(ctx: &GpuContext, label: &str, bytes: u64) -> wgpu::Buffer {
+    ctx.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: bytes.max(16).next_multiple_of(4),
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    })
+}
+
+fn upload<T: bytemuck::Pod>(ctx: &GpuContext, label: &str, data: &[T]) -> wgpu::Buffer {
+    let bytes: &[u8] = bytemuck::cast_slice(data);
+    if bytes.len() < 16 {
+        let mut padded = bytes.to_vec();
+        padded.resize(16, 0);
+        return ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(label),
+            contents: &padded,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+        });
+    }
+    ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some(label),
+        contents: bytes,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+    })
+}
+
+fn uniform(ctx: &GpuContext, words: &[u32]) -> wgpu::Buffer {
+    let mut w = words.to_vec();
+    w.resize(w.len().next_multiple_of(4).max(4), 0);
+    ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("params"),
+        contents: bytemuck::cast_slice(&w),
+        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+    })
+}
+
+/// The transposed table of one level regrouped by (source, tap): offsets over
+/// `count · TAPS + 1` groups, slots ascending within a group (the CPU engine's order).
+fn regroup_backward(count: usize, corners: usize, back_offsets: &[u32], back_slots: &[u32]) -> (Vec<u32>, Vec<u32>) {
+    let mut offsets = Vec::with_capacity(count * TAPS + 1);
+    let mut slots = Vec::with_capacity(back_slots.len());
+    offsets.push(0u32);
+    let mut by_tap: [Vec<u32>; TAPS] = Default::default();
+    for s in 0..count {
+        for b in by_tap.iter_mut() {
+            b.clear();
+        }
+        for &slot in &back_slots[back_offsets[s] as usize..back_offsets[s + 1] as usize] {
+            by_tap[(slot as usize / corners) % TAPS].push(slot);
+        }
+        for b in &by_tap {
+            slots.extend_from_slice(b);
+            offsets.push(slots.len() as u32);
+        }
+    }
+    (offsets, slots)
+}
+
+fn preprocess_words(p: Preprocessing, len: usize) -> Vec<u32> {
+    let (scale, offset, bgr) = match p {
+        Preprocessing::CaffeBgr => ([255.0f32; 3], [-103.939f32, -116.779, -123.68], 1u32),
+        Preprocessing::TorchRgb => {
+            let (m, s) = ([0.485f32, 0.456, 0.406], [0.229f32, 0.224, 0.225]);
+            ([1.0 / s[0], 1.0 / s[1], 1.0 / s[2]], [-m[0] / s[0], -m[1] / s[1], -m[2] / s[2]], 0)
+        }
+    };
+    let mut w = vec![len as u32, 3, bgr, 0];
+    w.extend(scale.iter().chain(&offset).map(|v| v.to_bits()));
+    w.resize(16, 0);
+    w
+}
+
+impl GpuEngine {
+    /// Upload the tables and weights and record every pass of a step. Fails with an input
+    /// error on `--engine` (saying how much memory it needs) when the plan does not fit the
+    /// adapter, and with an internal error when the domain is too shallow for the network.
+    pub fn new(ctx: &GpuContext, net: &Network, tables: &SurfaceTables) -> Result<GpuEngine> {
+        let plan = Plan::new(net, tables)?;
+        plan.check(&ctx.limits, &ctx.adapter_name())?;
+        let ctx = ctx.clone();
+        let oom = ctx.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let valid = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let built = Self::build(&ctx, net, tables, &plan);
+        let invalid = pollster::block_on(valid.pop());
+        if let Some(e) = pollster::block_on(oom.pop()) {
+            return Err(plan.out_of_memory(&ctx.adapter_name(), &e.to_string()));
+        }
+        if let Some(e) = invalid {
+            return Err(Error::Internal(format!("GPU engine set-up on {}: {e}", ctx.adapter_name())));
+        }
+        built
+    }
+
+    fn build(ctx: &GpuContext, net: &Network, tables: &SurfaceTables, plan: &Plan) -> Result<GpuEngine> {
+        let k = Kernels::new(&ctx.device)?;
+        let dev = &ctx.device;
+        let max_dim = ctx.limits.max_compute_workgroups_per_dimension;
+        let f = 4u64;
+        let depth = net.depth();
+        let levels = net.levels_needed();
+        let n0 = tables.levels[0].count;
+
+        // Tables of the levels the network uses.
+        struct LevelBufs {
+            tap_index: wgpu::Buffer,
+            tap_weight: wgpu::Buffer,
+            bt_offsets: wgpu::Buffer,
+            bt_slots: wgpu::Buffer,
+        }
+        let mut lv = Vec::with_capacity(levels);
+        for l in 0..levels {
+            let t = &tables.levels[l];
+            let (bo, bs) = regroup_backward(t.count, t.corners, t.back_offsets, t.back_slots);
+            lv.push(LevelBufs {
+                tap_index: upload(ctx, "tap_index", t.tap_index),
+                tap_weight: match t.tap_weight {
+                    Some(w) => upload(ctx, "tap_weight", w),
+                    None => upload(ctx, "tap_weight (none)", &[0.0f32; 4]),
+                },
+                bt_offsets: upload(ctx, "bt_offsets", &bo),
+                bt_slots: upload(ctx, "bt_slots", &bs),
+            });
+        }
+        let pools: Vec<[wgpu::Buffer; 3]> = tables.poolings[..levels - 1]
+            .iter()
+            .map(|p| [upload(ctx, "pool offsets", p.offsets), upload(ctx, "pool members", p.members), upload(ctx, "group_of", p.group_of)])
+            .collect();
+
+        // Activations (every stage's output, kept for the backward pass) and gradients.
+        let texels = storage(ctx, "texels", (n0 * 3) as u64 * f);
+        let adam_m = storage(ctx, "adam m", (n0 * 3) as u64 * f);
+        let adam_v = storage(ctx, "adam v", (n0 * 3) as u64 * f);
+        let grad = storage(ctx, "texel gradient", (n0 * 3) as u64 * f);
+        let x0 = storage(ctx, "network input", (n0 * 3) as u64 * f);
+        let acts: Vec<wgpu::Buffer> = (0..depth).map(|i| storage(ctx, net.names[i].as_str(), plan.stage_floats(i) as u64 * f)).collect();
+        let grads: Vec<[wgpu::Buffer; 2]> = plan
+            .grad_slot_floats
+            .iter()
+            .map(|s| [storage(ctx, "gradient", s[0] as u64 * f), storage(ctx, "gradient", s[1] as u64 * f)])
+            .collect();
+        let grad_of = |i: usize| &grads[plan.stage_level(i)][plan.grad_slot[i]];
+        let dx0 = &grads[0][plan.input_grad_slot];
+
+        let chosen = &net.chosen;
+        let nl = chosen.len();
+        let loss = storage(ctx, "loss", (nl as u64 * f).max(16));
+        let mut layers = Vec::with_capacity(nl);
+        let mut partials = Vec::with_capacity(nl);
+        let mut diffs = Vec::with_capacity(nl);
+        for &i in chosen {
+            let c = net.channels(i);
+            let chunks = plan.stage_count(i).div_ceil(GRAM_CHUNK as usize).max(1);
+            partials.push(storage(ctx, "gram partials", (chunks * c * c) as u64 * f));
+            diffs.push(storage(ctx, "gram diff", (c * c) as u64 * f));
+            layers.push(LayerBufs { channels: c, gram: storage(ctx, "gram", (c * c) as u64 * f), target: storage(ctx, "target gram", (c * c) as u64 * f) });
+        }
+
+        let tiles = |m: usize, n: usize| -> Result<[u32; 2]> {
+            grid((m.div_ceil(GEMM_TILE as usize) * n.div_ceil(GEMM_TILE as usize)) as u64, max_dim)
+        };
+        let pointwise = |len: usize| -> Result<[u32; 3]> {
+            let g = grid(len.div_ceil(POINTWISE_GROUP as usize) as u64, max_dim)?;
+            Ok([g[0], g[1], 1])
+        };
+
+        // Forward: preprocess, the stages, and per chosen layer its Gram and loss terms.
+        let mut forward = Vec::new();
+        let pre = uniform(ctx, &preprocess_words(net.preprocessing, n0 * 3));
+        forward.push(Pass::new(dev, &k.preprocess, &[(0, &pre), (1, &texels), (5, &x0)], pointwise(n0 * 3)?));
+        let mut slot = 0usize;
+        for i in 0..depth {
+            let input = if i == 0 { &x0 } else { &acts[i - 1] };
+            match &net.stages[i] {
+                Stage::Conv { level, conv } => {
+                    let t = &tables.levels[*level];
+                    let (n, cin, cout) = (t.count, conv.cin, conv.cout);
+                    let kk = TAPS * cin;
+                    let p = uniform(ctx, &[n as u32, cout as u32, kk as u32, cin as u32, t.corners as u32, t.tap_weight.is_some() as u32]);
+                    let w = upload(ctx, "conv weights", &conv.forward);
+                    let b = upload(ctx, "conv bias", &conv.bias);
+                    let g = tiles(n, cout)?;
+                    let lb = &lv[*level];
+                    forward.push(Pass::new(
+                        dev,
+                        &k.conv_forward,
+                        &[(0, &p), (1, input), (2, &lb.tap_index), (3, &lb.tap_weight), (4, &w), (5, &b), (6, &acts[i])],
+                        [g[0], g[1], 1],
+                    ));
+                }
+                Stage::Pool { level, channels } => {
+                    let groups = tables.levels[level + 1].count;
+                    let p = uniform(ctx, &[(groups * channels) as u32, *channels as u32]);
+                    let pb = &pools[*level];
+                    forward.push(Pass::new(
+                        dev,
+                        &k.pool_forward,
+                        &[(0, &p), (1, input), (3, &pb[0]), (4, &pb[1]), (5, &acts[i])],
+                        pointwise(groups * channels)?,
+                    ));
+                }
+            }
+            if slot < nl && chosen[slot] == i {
+                let (n, c) = (plan.stage_count(i), net.channels(i));
+                let chunks = n.div_ceil(GRAM_CHUNK as usize).max(1);
+                if chunks > max_dim as usize {
+                    return Err(Error::Internal(format!("{chunks} Gram chunks exceed the adapter's grid")));
+                }
+                let p = uniform(ctx, &[c as u32, c as u32, GRAM_CHUNK, n as u32]);
+                let g = tiles(c, c)?;
+                forward.push(Pass::new(dev, &k.gram_partial, &[(0, &p), (1, &acts[i]), (2, &partials[slot])], [g[0], g[1], chunks as u32]));
+                let scale = 1.0 / ((c * c) as f64 * nl as f64);
+                let coef = 4.0 / (nl as f64 * (c * c) as f64 * n.max(1) as f64);
+                let inv_n = 1.0 / n.max(1) as f64;
+                let p = uniform(
+                    ctx,
+                    &[(c * c) as u32, chunks as u32, slot as u32, 0, (inv_n as f32).to_bits(), (coef as f32).to_bits(), (scale as f32).to_bits(), 0],
+                );
+                forward.push(Pass::new(
+                    dev,
+                    &k.gram_loss,
+                    &[(0, &p), (1, &partials[slot]), (2, &layers[slot].target), (3, &layers[slot].gram), (4, &diffs[slot]), (5, &loss)],
+                    [1, 1, 1],
+                ));
+                slot += 1;
+            }
+        }
+
+        // Backward, deepest stage first.
+        let mut backward = Vec::new();
+        let mut slot = nl;
+        for i in (0..depth).rev() {
+            let gi = grad_of(i);
+            let (n, c) = (plan.stage_count(i), net.channels(i));
+            if slot > 0 && chosen[slot - 1] == i {
+                slot -= 1;
+                let p = uniform(ctx, &[n as u32, c as u32, c as u32, (i + 1 != depth) as u32]);
+                let g = tiles(n, c)?;
+                backward.push(Pass::new(dev, &k.feature_grad, &[(0, &p), (1, &acts[i]), (2, &diffs[slot]), (3, gi)], [g[0], g[1], 1]));
+            }
+            let below = if i == 0 { dx0 } else { grad_of(i - 1) };
+            match &net.stages[i] {
+                Stage::Conv { level, conv } => {
+                    let p = uniform(ctx, &[(n * c) as u32, c as u32]);
+                    backward.push(Pass::new(dev, &k.relu_mask, &[(0, &p), (2, &acts[i]), (5, gi)], pointwise(n * c)?));
+                    let t = &tables.levels[*level];
+                    let (cin, cout) = (conv.cin, conv.cout);
+                    let p = uniform(ctx, &[n as u32, cin as u32, (TAPS * cout) as u32, cout as u32, t.corners as u32, t.tap_weight.is_some() as u32]);
+                    let w = upload(ctx, "conv weights (backward)", &conv.backward);
+                    let g = tiles(n, cin)?;
+                    let lb = &lv[*level];
+                    backward.push(Pass::new(
+                        dev,
+                        &k.conv_backward,
+                        &[(0, &p), (1, gi), (2, &lb.bt_offsets), (3, &lb.bt_slots), (4, &lb.tap_weight), (5, &w), (6, below)],
+                        [g[0], g[1], 1],
+                    ));
+                }
+                Stage::Pool { level, channels } => {
+                    let rows = tables.levels[*level].count;
+                    let p = uniform(ctx, &[(rows * channels) as u32, *channels as u32]);
+                    let pb = &pools[*level];
+                    backward.push(Pass::new(
+                        dev,
+                        &k.pool_backward,
+                        &[(0, &p), (1, gi), (3, &pb[0]), (4, &pb[2]), (5, below)],
+                        pointwise(rows * channels)?,
+                    ));
+                }
+            }
+        }
+        let pre = uniform(ctx, &preprocess_words(net.preprocessing, n0 * 3));
+        backward.push(Pass::new(dev, &k.preprocess_backward, &[(0, &pre), (1, dx0), (5, &grad)], pointwise(n0 * 3)?));
+
+        let adam_params = uniform(ctx, &[0u32; 16]);
+        let adam = Pass::new(
+            dev,
+            &k.adam,
+            &[(0, &adam_params), (1, &grad), (5, &texels), (6, &adam_m), (7, &adam_v)],
+            pointwise(n0 * 3)?,
+        );
+        Ok(GpuEngine {
+            ctx: ctx.clone(),
+            n0,
+            layers,
+            texels,
+            adam_m,
+            adam_v,
+            grad,
+            loss,
+            adam_params,
+            forward,
+            backward,
+            adam,
+            device_bytes: plan.total_bytes(),
+        })
+    }
+
+    /// The adapter this engine runs on, as the logs name it.
+    pub fn adapter_name(&self) -> String {
+        self.ctx.adapter_name()
+    }
+
+    /// Upload the target Grams (from the exemplar), in the order of the network's layer set.
+    pub fn set_targets(&mut self, targets: &[Gram]) -> Result<()> {
+        if targets.len() != self.layers.len() || targets.iter().zip(&self.layers).any(|(t, l)| t.channels != l.channels) {
+            return Err(Error::Internal("target Grams do not match the network's layer set".into()));
+        }
+        for (t, l) in targets.iter().zip(&self.layers) {
+            self.ctx.queue.write_buffer(&l.target, 0, bytemuck::cast_slice(&t.data));
+        }
+        Ok(())
+    }
+
+    fn check_len(&self, what: &str, len: usize) -> Result<()> {
+        if len != self.n0 * 3 {
+            return Err(Error::Internal(format!("{what} has {len} values, domain needs {}", self.n0 * 3)));
+        }
+        Ok(())
+    }
+
+    /// Upload the optimization state: texels and Adam's moments (`locations × 3` each).
+    pub fn upload_state(&mut self, texels: &[f32], m: &[f32], v: &[f32]) -> Result<()> {
+        for (what, data) in [("texels", texels), ("Adam m", m), ("Adam v", v)] {
+            self.check_len(what, data.len())?;
+        }
+        self.ctx.queue.write_buffer(&self.texels, 0, bytemuck::cast_slice(texels));
+        self.ctx.queue.write_buffer(&self.adam_m, 0, bytemuck::cast_slice(m));
+        self.ctx.queue.write_buffer(&self.adam_v, 0, bytemuck::cast_slice(v));
+        Ok(())
+    }
+
+    /// Read the optimization state back: (texels, Adam m, Adam v).
+    pub fn download_state(&self) -> Result<(Vec<f32>, Vec<f32>, Vec<f32>)> {
+        let n = self.n0 * 3;
+        let mut out = self.read(&[(&self.texels, n), (&self.adam_m, n), (&self.adam_v, n)], None)?;
+        let v = out.pop().expect("three");
+        let m = out.pop().expect("three");
+        Ok((out.pop().expect("three"), m, v))
+    }
+
+    /// One optimization step on the device: loss and gradient of the current texels, then
+    /// the Adam update and clamp. Returns the loss of the texels before the update; nothing
+    /// else crosses the bus.
+    pub fn step(&mut self, adam: AdamStep) -> Result<Loss> {
+        let words: Vec<u32> = [
+            (self.n0 * 3) as u32,
+            0,
+            0,
+            0,
+            adam.lr_t.to_bits(),
+            adam.beta1.to_bits(),
+            (1.0 - adam.beta1).to_bits(),
+            adam.beta2.to_bits(),
+            (1.0 - adam.beta2).to_bits(),
+            adam.eps.to_bits(),
+            adam.lo.to_bits(),
+            adam.hi.to_bits(),
+            0,
+            0,
+            0,
+            0,
+        ]
+        .to_vec();
+        self.ctx.queue.write_buffer(&self.adam_params, 0, bytemuck::cast_slice(&words));
+        let loss = self.read(&[(&self.loss, self.layers.len())], Some(&[&self.forward, &self.backward, std::slice::from_ref(&self.adam)]))?;
+        Ok(self.loss_of(&loss[0]))
+    }
+
+    fn loss_of(&self, per_layer: &[f32]) -> Loss {
+        let per_layer: Vec<f64> = per_layer.iter().map(|&v| v as f64).collect();
+        Loss { total: per_layer.iter().sum(), per_layer }
+    }
+
+    /// Run `passes` (if any) in one command buffer, then copy `what` (buffer, floats) back.
+    fn read(&self, what: &[(&wgpu::Buffer, usize)], passes: Option<&[&[Pass]]>) -> Result<Vec<Vec<f32>>> {
+        let dev = &self.ctx.device;
+        let total: u64 = what.iter().map(|(_, n)| (*n as u64 * 4).next_multiple_of(8)).sum();
+        let staging = dev.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("read-back"),
+            size: total.max(8),
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("synth step") });
+        if let Some(lists) = passes {
+            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("step"), timestamp_writes: None });
+            for list in lists {
+                for p in *list {
+                    p.record(&mut pass);
+                }
+            }
+        }
+        let mut off = 0u64;
+        for (b, n) in what {
+            let bytes = *n as u64 * 4;
+            if bytes > 0 {
+                enc.copy_buffer_to_buffer(b, 0, &staging, off, bytes);
+            }
+            off += bytes.next_multiple_of(8);
+        }
+        self.ctx.queue.submit([enc.finish()]);
+        let (tx, rx) = std::sync::mpsc::channel();
+        staging.map_async(wgpu::MapMode::Read, .., move |r| {
+            let _ = tx.send(r);
+        });
+        dev.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| Error::Internal(format!("GPU wait failed: {e}")))?;
+        rx.recv()
+            .map_err(|_| Error::Internal("GPU read-back never completed".into()))?
+            .map_err(|e| Error::Internal(format!("GPU read-back failed: {e}")))?;
+        let mut out = Vec::with_capacity(what.len());
+        {
+            let mapped = staging.get_mapped_range(..).map_err(|e| Error::Internal(format!("GPU read-back mapping failed: {e}")))?;
+            let mut off = 0usize;
+            for (_, n) in what {
+                out.push(bytemuck::cast_slice::<u8, f32>(&mapped[off..off + n * 4]).to_vec());
+                off += (n * 4).next_multiple_of(8);
+            }
+        }
+        staging.unmap();
+        Ok(out)
+    }
+}
+
+impl Engine for GpuEngine {
+    fn locations(&self) -> usize {
+        self.n0
+    }
+
+    /// Overwrites the texels held on the device.
+    fn grams(&mut self, rgb: &[f32]) -> Result<Vec<Gram>> {
+        self.check_len("input", rgb.len())?;
+        self.ctx.queue.write_buffer(&self.texels, 0, bytemuck::cast_slice(rgb));
+        let what: Vec<(&wgpu::Buffer, usize)> = self.layers.iter().map(|l| (&l.gram, l.channels * l.channels)).collect();
+        let data = self.read(&what, Some(&[&self.forward]))?;
+        Ok(data.into_iter().zip(&self.layers).map(|(data, l)| Gram { channels: l.channels, data }).collect())
+    }
+
+    /// Overwrites the texels and targets held on the device.
+    fn loss_grad(&mut self, rgb: &[f32], targets: &[Gram], grad: &mut [f32]) -> Result<Loss> {
+        self.check_len("input", rgb.len())?;
+        self.check_len("gradient", grad.len())?;
+        self.set_targets(targets)?;
+        self.ctx.queue.write_buffer(&self.texels, 0, bytemuck::cast_slice(rgb));
+        let out = self.read(&[(&self.loss, self.layers.len()), (&self.grad, self.n0 * 3)], Some(&[&self.forward, &self.backward]))?;
+        grad.copy_from_slice(&out[1]);
+        Ok(self.loss_of(&out[0]))
+    }
+}
