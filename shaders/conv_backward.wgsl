@@ -18,6 +18,10 @@ struct Params {
 
 const A_K_FASTEST: bool = true;
 
+fn k_extent() -> u32 {
+    return p.k;
+}
+
 fn init_c(r: u32, c: u32) -> f32 {
     return 0.0;
 }

@@ -2,7 +2,8 @@
 // (appended after an op's prefix by src/engine/gpu/kernels.rs).
 //
 // C (m × n) = init_c + A (m × k) · B (k × n). The prefix defines the uniform `p` (with fields
-// m, n, k), `A_K_FASTEST` (how threads walk the A tile: along k when a row's k values are
+// m, n, k), `k_extent()` (the k range of this workgroup's chunk), `A_K_FASTEST` (how threads walk
+// the A tile: along k when a row's k values are
 // contiguous, along rows otherwise), and the functions init_c, load_a, load_b, store_c.
 // A and B are never materialized: load_a is where the surface gather happens, so the A tile in
 // workgroup memory is the only im2col there is.
@@ -51,7 +52,8 @@ fn main(
             acc[i * 4u + j] = v;
         }
     }
-    for (var k0 = 0u; k0 < p.k; k0 += BK) {
+    let kend = k_extent();
+    for (var k0 = 0u; k0 < kend; k0 += BK) {
         for (var e = 0u; e < 4u; e++) {
             let idx = li + 256u * e;
             var ka: u32;
@@ -66,7 +68,7 @@ fn main(
             let gr = row0 + ra;
             let gk = k0 + ka;
             var va = 0.0;
-            if (gr < p.m && gk < p.k) {
+            if (gr < p.m && gk < kend) {
                 va = load_a(gr, gk);
             }
             tile_a[ka * BM + ra] = va;
@@ -75,7 +77,7 @@ fn main(
             let gc = col0 + cb;
             let gkb = k0 + kb;
             var vb = 0.0;
-            if (gc < p.n && gkb < p.k) {
+            if (gc < p.n && gkb < kend) {
                 vb = load_b(gkb, gc);
             }
             tile_b[kb * BN + cb] = vb;

@@ -11,24 +11,21 @@ struct Params {
 
 const A_K_FASTEST: bool = false;
 
+// The last chunk is shorter: its k range ends at the last row.
+fn k_extent() -> u32 {
+    return min(p.k, p.rows - chunk * p.k);
+}
+
 fn init_c(r: u32, c: u32) -> f32 {
     return 0.0;
 }
 
 fn load_a(i: u32, k: u32) -> f32 {
-    let r = chunk * p.k + k;
-    if (r >= p.rows) {
-        return 0.0;
-    }
-    return f[r * p.m + i];
+    return f[(chunk * p.k + k) * p.m + i];
 }
 
 fn load_b(k: u32, j: u32) -> f32 {
-    let r = chunk * p.k + k;
-    if (r >= p.rows) {
-        return 0.0;
-    }
-    return f[r * p.n + j];
+    return f[(chunk * p.k + k) * p.n + j];
 }
 
 fn store_c(i: u32, j: u32, v: f32) {

@@ -20,18 +20,26 @@ impl Adam {
 
     /// One update of `x` with gradient `g` and learning rate `lr`, then clamp to [lo, hi].
     pub fn step(&mut self, x: &mut [f32], g: &[f32], lr: f64, lo: f32, hi: f32) {
-        self.t += 1;
+        let lr_t = self.begin_step(lr);
         let (b1, b2) = (self.beta1 as f32, self.beta2 as f32);
-        let c1 = 1.0 - self.beta1.powi(self.t as i32);
-        let c2 = 1.0 - self.beta2.powi(self.t as i32);
-        // Keras form: lr_t = lr·sqrt(1−β2^t)/(1−β1^t), x −= lr_t·m/(sqrt(v)+ε).
-        let lr_t = (lr * c2.sqrt() / c1) as f32;
         let eps = self.eps as f32;
         for (((xi, &gi), mi), vi) in x.iter_mut().zip(g).zip(&mut self.m).zip(&mut self.v) {
             *mi = b1 * *mi + (1.0 - b1) * gi;
             *vi = b2 * *vi + (1.0 - b2) * gi * gi;
             *xi = (*xi - lr_t * *mi / (vi.sqrt() + eps)).clamp(lo, hi);
         }
+    }
+}
+
+impl Adam {
+    /// Count one more update and return its bias-corrected learning rate (the GPU engine runs
+    /// the update itself with this, so both engines use the same coefficient bits).
+    pub fn begin_step(&mut self, lr: f64) -> f32 {
+        self.t += 1;
+        let c1 = 1.0 - self.beta1.powi(self.t as i32);
+        let c2 = 1.0 - self.beta2.powi(self.t as i32);
+        // Keras form: lr_t = lr·sqrt(1−β2^t)/(1−β1^t), x −= lr_t·m/(sqrt(v)+ε).
+        (lr * c2.sqrt() / c1) as f32
     }
 }
 

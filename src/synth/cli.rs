@@ -53,6 +53,10 @@ pub struct Args {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Engine: auto (the GPU on a hardware adapter, else the CPU), cpu, or gpu (any adapter,
+    /// lavapipe included).
+    #[arg(long, value_enum, default_value_t = super::engine_choice::EngineChoice::Auto)]
+    pub engine: super::engine_choice::EngineChoice,
 }
 
 pub fn main(args: Args) -> Result<serde_json::Value> {
@@ -88,5 +92,6 @@ pub fn main(args: Args) -> Result<serde_json::Value> {
     opts.resume = args.resume;
     opts.checkpoint_every = args.checkpoint_every;
     opts.progress = !args.quiet;
+    opts.engine = args.engine;
     Ok(run(&opts)?.json())
 }

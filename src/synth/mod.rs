@@ -13,6 +13,8 @@
 
 pub mod adam;
 pub mod checkpoint;
+pub mod engine_choice;
+pub mod gpu_loop;
 pub mod cli;
 pub mod image_io;
 pub mod plot;
@@ -48,6 +50,8 @@ pub struct Options {
     pub checkpoint_every: usize,
     /// Show a progress bar on stderr.
     pub progress: bool,
+    /// Which engine runs the surface network.
+    pub engine: engine_choice::EngineChoice,
 }
 
 impl Options {
@@ -68,6 +72,7 @@ impl Options {
             resume: false,
             checkpoint_every: 50,
             progress: true,
+            engine: engine_choice::EngineChoice::Auto,
         }
     }
 }
@@ -88,6 +93,9 @@ pub struct Outcome {
     pub seconds: f64,
     pub seconds_per_step: f64,
     pub losses: Vec<f64>,
+    /// The engine that ran ("cpu" or "gpu") and, for the GPU, its adapter.
+    pub engine: String,
+    pub adapter: Option<String>,
 }
 
 impl Outcome {
@@ -105,6 +113,8 @@ impl Outcome {
             "steps_run": self.steps_run,
             "seconds": self.seconds,
             "seconds_per_step": self.seconds_per_step,
+            "engine": self.engine,
+            "adapter": self.adapter,
         })
     }
 }
@@ -227,7 +237,11 @@ pub fn run(opts: &Options) -> Result<Outcome> {
     };
     std::fs::create_dir_all(&opts.out).map_err(|e| Error::io(&opts.out, e))?;
 
-    let mut engine = CpuEngine::new(&net, Domain::Surface(tables.clone()))?;
+    let mut gpu = engine_choice::gpu_engine(opts.engine, &net, &tables)?;
+    let mut cpu = if gpu.is_none() { Some(CpuEngine::new(&net, Domain::Surface(tables.clone()))?) } else { None };
+    let adapter = gpu.as_ref().map(|g| g.adapter_name());
+    let engine_name = if gpu.is_some() { "gpu" } else { "cpu" };
+    eprintln!("synth: engine {engine_name}{}", adapter.as_ref().map_or(String::new(), |a| format!(" on {a}")));
     let first_step = state.step;
     let bar = if opts.progress { indicatif::ProgressBar::new(opts.steps as u64) } else { indicatif::ProgressBar::hidden() };
     bar.set_style(
@@ -237,14 +251,25 @@ pub fn run(opts: &Options) -> Result<Outcome> {
     bar.set_position(first_step as u64);
     let loop_start = Instant::now();
     let every = opts.checkpoint_every;
-    optimize(&mut engine, &targets, &mut state, opts.steps, opts.lr, &opts.milestones, |s| {
+    let mut each = |s: &Checkpoint| {
         bar.set_position(s.step as u64);
         bar.set_message(format!("loss {:.4e}", s.losses.last().copied().unwrap_or(f64::NAN)));
         if every > 0 && s.step % every == 0 && s.step < opts.steps {
             atomic::write_bytes(&ckpt_path, &s.to_bytes()?)?;
         }
         Ok(())
-    })?;
+    };
+    let engine: &mut dyn Engine = match (gpu.as_mut(), cpu.as_mut()) {
+        (Some(g), _) => {
+            gpu_loop::optimize(g, &targets, &mut state, opts.steps, opts.lr, &opts.milestones, every, &mut each)?;
+            g
+        }
+        (None, Some(c)) => {
+            optimize(c, &targets, &mut state, opts.steps, opts.lr, &opts.milestones, &mut each)?;
+            c
+        }
+        (None, None) => unreachable!("one engine is built"),
+    };
     let loop_seconds = loop_start.elapsed().as_secs_f64();
     bar.finish_and_clear();
     let steps_run = state.step - first_step;
@@ -286,6 +311,8 @@ pub fn run(opts: &Options) -> Result<Outcome> {
         seconds: start.elapsed().as_secs_f64(),
         seconds_per_step: if steps_run > 0 { loop_seconds / steps_run as f64 } else { 0.0 },
         losses: state.losses,
+        engine: engine_name.to_string(),
+        adapter,
     })
 }
 

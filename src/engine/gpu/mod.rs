@@ -96,7 +96,8 @@ fn upload<T: bytemuck::Pod>(ctx: &GpuContext, label: &str, data: &[T]) -> wgpu::
 
 fn uniform(ctx: &GpuContext, words: &[u32]) -> wgpu::Buffer {
     let mut w = words.to_vec();
-    w.resize(w.len().next_multiple_of(4).max(4), 0);
+    // Every params struct of the shaders is 16 words or fewer; pad to the largest.
+    w.resize(w.len().max(16), 0);
     ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
         label: Some("params"),
         contents: bytemuck::cast_slice(&w),

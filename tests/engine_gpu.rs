@@ -1,0 +1,170 @@
+//! The GPU engine against the CPU engine (the reference), on lavapipe in CI: Grams of every
+//! chosen layer, the loss and the texel gradient on the teapot at 64² and a 32² flat grid
+//! with the real VGG16 weights, bit-identical repeats, and 50 optimization steps.
+//!
+//! Without any Vulkan adapter these tests skip locally but FAIL under CI (CI=true).
+
+mod engine_util;
+mod synth_util;
+
+use engine_util::random_image;
+use glam::{DVec2, DVec3};
+use surftex::engine::gpu::{AdapterPolicy, GpuContext};
+use surftex::engine::{CpuEngine, Domain, Engine, GpuEngine, Gram, LayerSet, Network};
+use surftex::mesh::Mesh;
+use surftex::precompute::{self, Params, TangentRule};
+use surftex::synth::adam::Adam;
+use surftex::synth::checkpoint::Checkpoint;
+use surftex::tables::SurfaceTablesOwned;
+
+/// Any adapter (lavapipe in CI), or None (a skip) where there is none and CI is unset.
+fn context() -> Option<GpuContext> {
+    let ctx = GpuContext::new(AdapterPolicy::Any).unwrap();
+    if ctx.is_none() {
+        assert!(std::env::var_os("CI").is_none(), "CI without a Vulkan adapter: run `make vulkan`");
+        eprintln!("SKIPPED: no Vulkan adapter (run `make vulkan`)");
+    }
+    ctx
+}
+
+fn vgg16() -> Option<Network> {
+    let w = synth_util::default_weights()?;
+    let vgg = surftex::weights::Vgg::load(&w).unwrap();
+    Some(Network::new(&vgg, &LayerSet::All, "test").unwrap())
+}
+
+/// A k×k grid of quads over [0,1]² in the z = 0 plane, UV = (x, y).
+fn flat_grid(k: usize) -> Mesh {
+    let mut m = Mesh::default();
+    for j in 0..=k {
+        for i in 0..=k {
+            let (x, y) = (i as f64 / k as f64, j as f64 / k as f64);
+            m.positions.push(DVec3::new(x, y, 0.0));
+            m.uvs.push(DVec2::new(x, y));
+        }
+    }
+    let at = |i: usize, j: usize| (j * (k + 1) + i) as u32;
+    for j in 0..k {
+        for i in 0..k {
+            let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+            m.triangles.push([a, b, c]);
+            m.triangles.push([a, c, d]);
+        }
+    }
+    m.uv_triangles = m.triangles.clone();
+    m
+}
+
+fn tables_of(mesh: &Mesh, res: u32) -> SurfaceTablesOwned {
+    let params = Params { width: res, height: res, levels: 6, tangents: TangentRule::Paper };
+    precompute::compute(mesh, &params).unwrap().tables
+}
+
+fn teapot_tables(res: u32) -> SurfaceTablesOwned {
+    let un = surftex::unwrap::unwrap_mesh(&synth_util::teapot(), &surftex::unwrap::UnwrapOptions { resolution: res, ..Default::default() })
+        .unwrap();
+    tables_of(&un.mesh, res)
+}
+
+/// ‖a − b‖ / ‖b‖ (Frobenius).
+fn rel(a: &[f32], b: &[f32]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    let d: f64 = a.iter().zip(b).map(|(x, y)| (*x as f64 - *y as f64).powi(2)).sum();
+    let n: f64 = b.iter().map(|y| (*y as f64).powi(2)).sum();
+    (d / n.max(1e-300)).sqrt()
+}
+
+/// Grams, loss and gradient of both engines on `tables`; asserts relative 1e-4 and prints
+/// the measured figures (docs/gpu.md quotes them).
+fn agree(name: &str, ctx: &GpuContext, net: &Network, tables: &SurfaceTablesOwned) {
+    let t = tables.view();
+    let n = t.levels[0].count;
+    let x = random_image(n, 11);
+    let mut cpu = CpuEngine::new(net, Domain::Surface(t.clone())).unwrap();
+    let mut gpu = GpuEngine::new(ctx, net, &t).unwrap();
+    // Targets: the CPU Grams of another image (as synth's come from the CPU 2D network).
+    let targets: Vec<Gram> = cpu.grams(&random_image(n, 12)).unwrap();
+    let gc = cpu.grams(&x).unwrap();
+    let gg = gpu.grams(&x).unwrap();
+    let mut worst_gram = 0.0f64;
+    for (l, (a, b)) in gg.iter().zip(&gc).enumerate() {
+        let r = rel(&a.data, &b.data);
+        assert!(r <= 1e-4, "{name}: Gram of {} differs by {r:e}", net.chosen_names()[l]);
+        worst_gram = worst_gram.max(r);
+    }
+    let (mut dc, mut dg) = (vec![0.0f32; n * 3], vec![0.0f32; n * 3]);
+    let lc = cpu.loss_grad(&x, &targets, &mut dc).unwrap();
+    let lg = gpu.loss_grad(&x, &targets, &mut dg).unwrap();
+    let rl = (lg.total - lc.total).abs() / lc.total;
+    let rg = rel(&dg, &dc);
+    eprintln!(
+        "{name}: {n} texels, {} layers: worst Gram rel {worst_gram:.2e}, loss rel {rl:.2e} ({:.6e} vs {:.6e}), gradient rel {rg:.2e}",
+        gg.len(),
+        lg.total,
+        lc.total
+    );
+    assert!(rl <= 1e-4, "{name}: loss {} vs CPU {}", lg.total, lc.total);
+    assert!(rg <= 1e-4, "{name}: texel gradient differs by {rg:e}");
+    for (a, b) in lg.per_layer.iter().zip(&lc.per_layer) {
+        assert!((a - b).abs() <= 1e-4 * lc.total, "{name}: per-layer loss {a} vs {b}");
+    }
+}
+
+#[test]
+fn teapot_64_agrees_with_the_cpu_engine() {
+    let (Some(ctx), Some(net)) = (context(), vgg16()) else { return };
+    agree("teapot 64²", &ctx, &net, &teapot_tables(64));
+}
+
+#[test]
+fn flat_grid_32_agrees_with_the_cpu_engine() {
+    let (Some(ctx), Some(net)) = (context(), vgg16()) else { return };
+    agree("flat grid 32²", &ctx, &net, &tables_of(&flat_grid(8), 32));
+}
+
+/// Same inputs, same adapter: the same bits, from one engine twice and from a fresh engine;
+/// and 50 Adam steps on the device follow the CPU loop's loss curve within 1 %.
+#[test]
+fn repeatable_and_fifty_steps_follow_the_cpu_curve() {
+    let (Some(ctx), Some(net)) = (context(), vgg16()) else { return };
+    let tables = tables_of(&flat_grid(8), 32);
+    let t = tables.view();
+    let n = t.levels[0].count;
+    let mut cpu = CpuEngine::new(&net, Domain::Surface(t.clone())).unwrap();
+    let targets = cpu.grams(&random_image(n, 21)).unwrap();
+    let x = surftex::synth::initial_texels(n, 0);
+
+    let run = |gpu: &mut GpuEngine| {
+        let mut g = vec![0.0f32; n * 3];
+        let l = gpu.loss_grad(&x, &targets, &mut g).unwrap();
+        (l.total.to_bits(), g.iter().map(|v| v.to_bits()).collect::<Vec<u32>>())
+    };
+    let mut gpu = GpuEngine::new(&ctx, &net, &t).unwrap();
+    let first = run(&mut gpu);
+    assert_eq!(first, run(&mut gpu), "a second evaluation differs");
+    assert_eq!(first, run(&mut GpuEngine::new(&ctx, &net, &t).unwrap()), "a fresh engine differs");
+
+    let steps = 50;
+    let fresh = || Checkpoint { step: 0, texels: x.clone(), adam: Adam::new(n * 3), losses: Vec::new(), fingerprint: String::new() };
+    let mut sc = fresh();
+    surftex::synth::optimize(&mut cpu, &targets, &mut sc, steps, 0.1, &[], |_| Ok(())).unwrap();
+    let curve = |gpu: &mut GpuEngine| {
+        let mut sg = fresh();
+        surftex::synth::gpu_loop::optimize(gpu, &targets, &mut sg, steps, 0.1, &[], 20, |_| Ok(())).unwrap();
+        sg
+    };
+    let sg = curve(&mut gpu);
+    let mut worst = 0.0f64;
+    for (i, (a, b)) in sg.losses.iter().zip(&sc.losses).enumerate() {
+        let r = (a - b).abs() / b;
+        worst = worst.max(r);
+        assert!(r <= 0.01, "step {i}: GPU loss {a} vs CPU {b}");
+    }
+    assert!(sg.losses[steps - 1] < 0.5 * sg.losses[0], "the loss must fall: {:?}", sg.losses);
+    eprintln!("{steps} steps: worst loss-curve rel {worst:.2e}; final GPU {:.6e} CPU {:.6e}", sg.losses[steps - 1], sc.losses[steps - 1]);
+    // The whole run repeats bit for bit (texels and Adam state).
+    let again = curve(&mut gpu);
+    assert_eq!(again.texels, sg.texels);
+    assert_eq!(again.adam, sg.adam);
+    assert_eq!(again.losses, sg.losses);
+}

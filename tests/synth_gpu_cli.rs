@@ -1,0 +1,88 @@
+//! `synth --engine`: the GPU engine from the command line (on lavapipe in CI), resume with it,
+//! `auto` never taking a CPU adapter, and `gpu` without an adapter (exit 2, one line).
+//! Without any Vulkan adapter the GPU runs skip locally but FAIL under CI (CI=true).
+
+mod synth_util;
+
+use serde_json::Value;
+use std::path::Path;
+use std::process::{Command, Output};
+use surftex::engine::gpu::{AdapterPolicy, GpuContext};
+use synth_util::*;
+
+fn synth(args: &[&str], env: &[(&str, &str)]) -> Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_synth"));
+    c.args(args);
+    for (k, v) in env {
+        c.env(k, v);
+    }
+    c.output().unwrap()
+}
+
+fn json(o: &Output) -> Value {
+    assert!(o.status.success(), "synth failed: {}", String::from_utf8_lossy(&o.stderr));
+    let s = String::from_utf8(o.stdout.clone()).unwrap();
+    assert_eq!(s.lines().count(), 1, "one JSON line: {s:?}");
+    serde_json::from_str(s.trim()).unwrap()
+}
+
+fn any_adapter() -> bool {
+    let found = GpuContext::new(AdapterPolicy::Any).unwrap().is_some();
+    if !found {
+        assert!(std::env::var_os("CI").is_none(), "CI without a Vulkan adapter: run `make vulkan`");
+        eprintln!("SKIPPED: no Vulkan adapter (run `make vulkan`)");
+    }
+    found
+}
+
+#[test]
+fn engine_gpu_runs_resumes_and_auto_avoids_cpu_adapters() {
+    let Some(w) = default_weights() else { return };
+    if !any_adapter() {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let tables = precompute_file(&teapot(), 32, tmp.path());
+    let style = asset("styles/pebbles.jpg");
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let args = |out: &Path, steps: &str, engine: &str, extra: &[&str]| {
+        let mut v = vec![s(&tables), s(&style), "--weights".into(), s(&w), "--steps".into(), steps.into(), "--engine".into(),
+                         engine.into(), "--style-scale".into(), "0.25".into(), "--checkpoint-every".into(), "2".into(),
+                         "--out".into(), s(out), "--quiet".into()];
+        v.extend(extra.iter().map(|x| x.to_string()));
+        v
+    };
+    let run = |a: Vec<String>, env: &[(&str, &str)]| synth(&a.iter().map(String::as_str).collect::<Vec<_>>(), env);
+
+    // Four steps straight, and two + a resume to four: the same texture, bit for bit.
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    let o = run(args(&a, "4", "gpu", &[]), &[]);
+    let ja = json(&o);
+    assert_eq!(ja["engine"], "gpu", "{ja}");
+    let adapter = ja["adapter"].as_str().expect("adapter named").to_string();
+    assert!(String::from_utf8_lossy(&o.stderr).contains(&adapter), "stderr names the adapter");
+    json(&run(args(&b, "2", "gpu", &[]), &[]));
+    let jb = json(&run(args(&b, "4", "gpu", &["--resume"]), &[]));
+    assert_eq!(jb["steps_run"], 2);
+    assert_eq!(std::fs::read(a.join("texture.png")).unwrap(), std::fs::read(b.join("texture.png")).unwrap());
+    let csv = |d: &Path| std::fs::read_to_string(d.join("loss.csv")).unwrap();
+    assert_eq!(csv(&a), csv(&b));
+    assert!(ja["final_loss"].as_f64().unwrap() < ja["initial_loss"].as_f64().unwrap());
+
+    // auto: the GPU engine only on a hardware adapter (lavapipe is a CPU adapter).
+    let hardware = GpuContext::new(AdapterPolicy::HardwareOnly).unwrap().is_some();
+    let jc = json(&run(args(&tmp.path().join("c"), "1", "auto", &[]), &[]));
+    assert_eq!(jc["engine"], if hardware { "gpu" } else { "cpu" }, "{jc}");
+    if !hardware {
+        assert!(jc["adapter"].is_null());
+    }
+
+    // gpu with no usable adapter: exit 2, one line naming --engine, nothing written.
+    let d = tmp.path().join("d");
+    let o = run(args(&d, "1", "gpu", &[]), &[("WGPU_ADAPTER_NAME", "no such adapter, surely")]);
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.starts_with("synth: --engine: "), "{err}");
+    assert!(!d.join("texture.png").exists());
+}
