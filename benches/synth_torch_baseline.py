@@ -6,7 +6,8 @@ number of pixels, with a given number of threads. The same weights file as surft
 safetensors, read here with numpy), the same caffe-bgr preprocessing, the same loss.
 
 Prints one JSON line: seconds_per_step and cpu_seconds_per_step (medians over the timed
-steps), pixels, threads, torch.
+steps), pixels, threads, torch. `--device cuda` runs the same step on the GPU (`make bench-gpu`):
+then the line also has the card's name and the peak memory torch allocated on it.
 """
 import argparse, json, math, struct, time
 
@@ -58,7 +59,7 @@ def grams(outs):
 def preprocess(rgb):
     # RGB [0,1] -> BGR x255 minus the Caffe means.
     bgr = rgb.flip(1) * 255.0
-    mean = torch.tensor([103.939, 116.779, 123.68]).view(1, 3, 1, 1)
+    mean = torch.tensor([103.939, 116.779, 123.68], device=rgb.device).view(1, 3, 1, 1)
     return bgr - mean
 
 
@@ -69,17 +70,23 @@ def main():
     ap.add_argument("--threads", type=int, required=True)
     ap.add_argument("--steps", type=int, default=5)
     ap.add_argument("--warmup", type=int, default=2)
+    ap.add_argument("--device", default="cpu", help="cpu, or cuda for the GPU baseline of make bench-gpu")
     args = ap.parse_args()
+    dev = torch.device(args.device)
+    sync = torch.cuda.synchronize if dev.type == "cuda" else (lambda: None)
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
-    w = read_safetensors(args.weights)
+    w = {k: v.to(dev) for k, v in read_safetensors(args.weights).items()}
     side = int(round(math.sqrt(args.pixels)))
     with torch.no_grad():
-        target = grams(features(w, preprocess(torch.rand(1, 3, 256, 256))))
-    x = (torch.rand(1, 3, side, side) * 0.2).requires_grad_(True)
+        target = grams(features(w, preprocess(torch.rand(1, 3, 256, 256).to(dev))))
+    x = (torch.rand(1, 3, side, side) * 0.2).to(dev).requires_grad_(True)
+    if dev.type == "cuda":
+        torch.cuda.reset_peak_memory_stats(dev)
     opt = torch.optim.Adam([x], lr=0.1)
     times, cpu = [], []
     for step in range(args.warmup + args.steps):
+        sync()
         t0, c0 = time.perf_counter(), time.process_time()
         opt.zero_grad()
         gs = grams(features(w, preprocess(x)))
@@ -88,12 +95,18 @@ def main():
         opt.step()
         with torch.no_grad():
             x.clamp_(0.0, 1.0)
+        sync()
         if step >= args.warmup:
             times.append(time.perf_counter() - t0)
             cpu.append(time.process_time() - c0)
     times.sort()
     cpu.sort()
+    extra = {}
+    if dev.type == "cuda":
+        extra = {"device_name": torch.cuda.get_device_name(dev), "peak_memory_mb": torch.cuda.max_memory_allocated(dev) / 2**20}
     print(json.dumps({
+        "device": str(dev),
+        **extra,
         "seconds_per_step": times[len(times) // 2],
         "cpu_seconds_per_step": cpu[len(cpu) // 2],
         "pixels": side * side,

@@ -123,10 +123,13 @@ fn flat_grid_32_agrees_with_the_cpu_engine() {
 }
 
 /// Same inputs, same adapter: the same bits, from one engine twice and from a fresh engine;
-/// and 50 Adam steps on the device follow the CPU loop's loss curve within 1 %.
+/// and 50 Adam steps on the device follow the CPU loop's loss curve within 1 %. A narrow
+/// VGG16-shaped network with random weights (every stage kind, all 18 layers) keeps 100 GPU
+/// steps cheap on lavapipe.
 #[test]
 fn repeatable_and_fifty_steps_follow_the_cpu_curve() {
-    let (Some(ctx), Some(net)) = (context(), vgg16()) else { return };
+    let Some(ctx) = context() else { return };
+    let net = Network::new(&engine_util::random_vgg([8, 16, 16, 32, 32], 5), &LayerSet::All, "test").unwrap();
     let tables = tables_of(&flat_grid(8), 32);
     let t = tables.view();
     let n = t.levels[0].count;

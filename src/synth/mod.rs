@@ -96,6 +96,8 @@ pub struct Outcome {
     /// The engine that ran ("cpu" or "gpu") and, for the GPU, its adapter.
     pub engine: String,
     pub adapter: Option<String>,
+    /// Device memory the GPU engine held (MiB).
+    pub gpu_memory_mb: Option<f64>,
 }
 
 impl Outcome {
@@ -115,6 +117,7 @@ impl Outcome {
             "seconds_per_step": self.seconds_per_step,
             "engine": self.engine,
             "adapter": self.adapter,
+            "gpu_memory_mb": self.gpu_memory_mb,
         })
     }
 }
@@ -259,9 +262,11 @@ pub fn run(opts: &Options) -> Result<Outcome> {
         }
         Ok(())
     };
+    let mut gpu_memory_mb = None;
     let engine: &mut dyn Engine = match (gpu.as_mut(), cpu.as_mut()) {
         (Some(g), _) => {
             gpu_loop::optimize(g, &targets, &mut state, opts.steps, opts.lr, &opts.milestones, every, &mut each)?;
+            gpu_memory_mb = Some(g.memory_bytes() as f64 / (1u64 << 20) as f64);
             g
         }
         (None, Some(c)) => {
@@ -313,6 +318,7 @@ pub fn run(opts: &Options) -> Result<Outcome> {
         losses: state.losses,
         engine: engine_name.to_string(),
         adapter,
+        gpu_memory_mb,
     })
 }
 

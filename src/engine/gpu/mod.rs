@@ -366,6 +366,13 @@ impl GpuEngine {
         })
     }
 
+    /// Device memory held by this engine's device: what the allocator reserved, where wgpu
+    /// reports it (Vulkan, DX12, Metal), else the plan's estimate. Everything is allocated up
+    /// front, so this is the peak of a run (read-back buffers aside).
+    pub fn memory_bytes(&self) -> u64 {
+        self.ctx.device.generate_allocator_report().map_or(self.device_bytes, |r| r.total_reserved_bytes)
+    }
+
     /// The adapter this engine runs on, as the logs name it.
     pub fn adapter_name(&self) -> String {
         self.ctx.adapter_name()
