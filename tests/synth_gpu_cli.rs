@@ -82,7 +82,9 @@ fn engine_gpu_runs_resumes_and_auto_avoids_cpu_adapters() {
     let o = run(args(&d, "1", "gpu", &[]), &[("WGPU_ADAPTER_NAME", "no such adapter, surely")]);
     let err = String::from_utf8_lossy(&o.stderr).into_owned();
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
-    assert!(err.starts_with("synth: --engine: "), "{err}");
+    // Mesa's loader may print its own warnings (XDG_RUNTIME_DIR); ours is the one synth line.
+    let ours: Vec<&str> = err.lines().filter(|l| l.starts_with("synth")).collect();
+    assert_eq!(ours.len(), 1, "{err}");
+    assert!(ours[0].starts_with("synth: --engine: "), "{err}");
     assert!(!d.join("texture.png").exists());
 }
