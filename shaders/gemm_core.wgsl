@@ -2,9 +2,9 @@
 // (appended after an op's prefix by src/engine/gpu/kernels.rs).
 //
 // C (m × n) = init_c + A (m × k) · B (k × n). The prefix defines the uniform `p` (with fields
-// m, n, k), `k_extent()` (the k range of this workgroup's chunk), `A_K_FASTEST` (how threads walk
-// the A tile: along k when a row's k values are
-// contiguous, along rows otherwise), and the functions init_c, load_a, load_b, store_c.
+// m, n, k), `k_extent()` (the k range of this workgroup's chunk), `A_K_FASTEST` (how threads
+// walk the A tile: along k when a row's k values are contiguous, along rows otherwise), and the
+// functions init_c, load_a, load_b, store_c.
 // A and B are never materialized: load_a is where the surface gather happens, so the A tile in
 // workgroup memory is the only im2col there is.
 //

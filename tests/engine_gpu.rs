@@ -122,6 +122,24 @@ fn flat_grid_32_agrees_with_the_cpu_engine() {
     agree("flat grid 32²", &ctx, &net, &tables_of(&flat_grid(8), 32));
 }
 
+/// A plan that does not fit the adapter is refused before anything is allocated, with an
+/// input error saying how much it needs (no adapter needed: the limits are made up).
+#[test]
+fn oversized_plan_is_refused_with_the_memory_it_needs() {
+    let net = Network::new(&engine_util::random_vgg([8, 16, 16, 32, 32], 5), &LayerSet::All, "test").unwrap();
+    let tables = engine_util::random_tables(&[3000, 800, 200, 50, 12, 3], 6);
+    let plan = surftex::engine::gpu::plan::Plan::new(&net, &tables.view()).unwrap();
+    let mut limits = wgpu::Limits::default();
+    plan.check(&limits, "test adapter").unwrap();
+    limits.max_storage_buffer_binding_size = 64 << 10;
+    let err = plan.check(&limits, "test adapter").unwrap_err();
+    let msg = err.to_string();
+    assert_eq!(err.exit_code(), 2, "{msg}");
+    assert!(msg.starts_with("--engine: texture too large for adapter test adapter"), "{msg}");
+    assert!(msg.contains("MiB in all"), "{msg}");
+    assert!(plan.total_bytes() > 3000 * 3 * 4 * 5, "the estimate counts the texel buffers");
+}
+
 /// Same inputs, same adapter: the same bits, from one engine twice and from a fresh engine;
 /// and 50 Adam steps on the device follow the CPU loop's loss curve within 1 %. A narrow
 /// VGG16-shaped network with random weights (every stage kind, all 18 layers) keeps 100 GPU
