@@ -60,6 +60,8 @@ pub struct GpuEngine {
     grad: wgpu::Buffer,
     loss: wgpu::Buffer,
     adam_params: wgpu::Buffer,
+    /// Where each step's losses are read back (made once, like everything a step uses).
+    loss_staging: wgpu::Buffer,
     forward: Vec<Pass>,
     backward: Vec<Pass>,
     adam: Pass,
@@ -91,6 +93,16 @@ fn upload<T: bytemuck::Pod>(ctx: &GpuContext, label: &str, data: &[T]) -> wgpu::
         label: Some(label),
         contents: bytes,
         usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+    })
+}
+
+/// A read-back buffer for `floats` f32 (each read-back slice starts 8-byte aligned).
+fn staging(device: &wgpu::Device, floats: usize) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("read-back"),
+        size: ((floats as u64 * 4).next_multiple_of(8)).max(8),
+        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+        mapped_at_creation: false,
     })
 }
 
@@ -349,7 +361,9 @@ impl GpuEngine {
             &[(0, &adam_params), (1, &grad), (5, &texels), (6, &adam_m), (7, &adam_v)],
             pointwise(n0 * 3)?,
         );
+        let loss_staging = staging(dev, nl);
         Ok(GpuEngine {
+            loss_staging,
             ctx: ctx.clone(),
             n0,
             layers,
@@ -440,7 +454,8 @@ impl GpuEngine {
         ]
         .to_vec();
         self.ctx.queue.write_buffer(&self.adam_params, 0, bytemuck::cast_slice(&words));
-        let loss = self.read(&[(&self.loss, self.layers.len())], Some(&[&self.forward, &self.backward, std::slice::from_ref(&self.adam)]))?;
+        let passes: &[&[Pass]] = &[&self.forward, &self.backward, std::slice::from_ref(&self.adam)];
+        let loss = self.read_with(&self.loss_staging, &[(&self.loss, self.layers.len())], Some(passes))?;
         Ok(self.loss_of(&loss[0]))
     }
 
@@ -451,14 +466,13 @@ impl GpuEngine {
 
     /// Run `passes` (if any) in one command buffer, then copy `what` (buffer, floats) back.
     fn read(&self, what: &[(&wgpu::Buffer, usize)], passes: Option<&[&[Pass]]>) -> Result<Vec<Vec<f32>>> {
+        let floats: usize = what.iter().map(|(_, n)| n.next_multiple_of(2)).sum();
+        self.read_with(&staging(&self.ctx.device, floats), what, passes)
+    }
+
+    /// [`GpuEngine::read`] through a given read-back buffer (large enough for `what`).
+    fn read_with(&self, staging: &wgpu::Buffer, what: &[(&wgpu::Buffer, usize)], passes: Option<&[&[Pass]]>) -> Result<Vec<Vec<f32>>> {
         let dev = &self.ctx.device;
-        let total: u64 = what.iter().map(|(_, n)| (*n as u64 * 4).next_multiple_of(8)).sum();
-        let staging = dev.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("read-back"),
-            size: total.max(8),
-            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-            mapped_at_creation: false,
-        });
         let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("synth step") });
         if let Some(lists) = passes {
             let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("step"), timestamp_writes: None });
@@ -472,7 +486,7 @@ impl GpuEngine {
         for (b, n) in what {
             let bytes = *n as u64 * 4;
             if bytes > 0 {
-                enc.copy_buffer_to_buffer(b, 0, &staging, off, bytes);
+                enc.copy_buffer_to_buffer(b, 0, staging, off, bytes);
             }
             off += bytes.next_multiple_of(8);
         }
