@@ -10,6 +10,7 @@
 //!   is ever built, exact backward through the transposed tables (a gather, no scatter races).
 //! - [`gram`]: Gram matrices, the loss and its gradient w.r.t. the features.
 //! - [`content`]: the style-transfer content term (feature MSE) and its gradient.
+//! - [`gpu`]: the same network, loss, backward and Adam in wgpu compute shaders.
 //!
 //! Features are row-major `locations × channels` f32 throughout: a tap gathers one contiguous
 //! row, and Gram = FᵀF is one GEMM.
@@ -18,10 +19,12 @@ pub mod content;
 pub mod cpu;
 pub mod domain;
 pub mod gemm;
+pub mod gpu;
 pub mod gram;
 pub mod network;
 
 pub use cpu::CpuEngine;
+pub use gpu::GpuEngine;
 pub use domain::Domain;
 pub use gram::Gram;
 pub use network::{LayerSet, Network};

@@ -91,6 +91,10 @@ pub struct Args {
     /// Rays per texel of the AO bake (with --content ao).
     #[arg(long, default_value_t = crate::ao::AoOptions::default().rays)]
     pub ao_rays: usize,
+    /// Engine: auto (the GPU on a hardware adapter, else the CPU), cpu, or gpu (any adapter,
+    /// lavapipe included).
+    #[arg(long, value_enum, default_value_t = super::engine_choice::EngineChoice::Auto)]
+    pub engine: super::engine_choice::EngineChoice,
 }
 
 pub fn main(args: Args) -> Result<serde_json::Value> {
@@ -159,5 +163,6 @@ pub fn main(args: Args) -> Result<serde_json::Value> {
         weight: args.content_weight,
         layers: args.content_layers.split(',').map(|x| x.trim().to_string()).filter(|x| !x.is_empty()).collect(),
     });
+    opts.engine = args.engine;
     Ok(run(&opts)?.json())
 }

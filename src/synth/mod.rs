@@ -21,6 +21,8 @@ pub mod adam;
 pub mod checkpoint;
 pub mod cli;
 pub mod content;
+pub mod engine_choice;
+pub mod gpu_loop;
 pub mod gutter_fill;
 pub mod image_io;
 pub mod memory;
@@ -72,6 +74,8 @@ pub struct Options {
     pub max_memory_mb: Option<f64>,
     /// Style transfer: keep this content (`--content`); `None` for plain synthesis.
     pub content: Option<ContentOptions>,
+    /// Which engine runs the surface network.
+    pub engine: engine_choice::EngineChoice,
 }
 
 /// Style transfer (`--content`): the content source and its term. The reference code's
@@ -107,6 +111,7 @@ impl Options {
             cache_dir: None,
             max_memory_mb: None,
             content: None,
+            engine: engine_choice::EngineChoice::Auto,
         }
     }
 }
@@ -136,6 +141,11 @@ pub struct Outcome {
     /// The seam measure of the written texture (`crate::measure::seam`); NaN where the mesh
     /// has no seam or no interior edge.
     pub seam_ratio: f64,
+    /// The engine that ran ("cpu" or "gpu") and, for the GPU, its adapter.
+    pub engine: String,
+    pub adapter: Option<String>,
+    /// Device memory the GPU engine held (MiB, the largest scale's).
+    pub gpu_memory_mb: Option<f64>,
 }
 
 impl Outcome {
@@ -157,6 +167,9 @@ impl Outcome {
             "memory_estimate_mb": self.memory_estimate_mb,
             "content": self.content,
             "seam_ratio": if self.seam_ratio.is_finite() { serde_json::json!(self.seam_ratio) } else { serde_json::Value::Null },
+            "engine": self.engine,
+            "adapter": self.adapter,
+            "gpu_memory_mb": self.gpu_memory_mb,
         })
     }
 }
@@ -372,6 +385,16 @@ pub fn run(opts: &Options) -> Result<Outcome> {
         }
     }
     memory::check(&opts.precompute, finest, &est, opts.max_memory_mb)?;
+    // The engine: the device is chosen once, an engine is built per scale. Style transfer's
+    // content term runs on the CPU engine only (`auto` keeps it there).
+    let engine_pick = match (opts.content.is_some(), opts.engine) {
+        (true, engine_choice::EngineChoice::Gpu) => {
+            return Err(Error::input("--engine", "gpu: style transfer (--content) runs on the CPU engine only (use --engine cpu or auto)"))
+        }
+        (true, _) => engine_choice::EngineChoice::Cpu,
+        (false, e) => e,
+    };
+    let gpu_ctx = engine_choice::context(engine_pick)?;
     let mut targets = Vec::with_capacity(plan.len());
     for (p, &r) in pres.iter().zip(&plan.resolutions) {
         targets.push(style_targets(&net, &opts.style, style_factor(opts, p, r, finest)?)?);
@@ -413,6 +436,7 @@ pub fn run(opts: &Options) -> Result<Outcome> {
 
     // One bar over every scale.
     let first_step = state.step;
+    let first_scale = state.scale;
     let bar = if opts.progress { indicatif::ProgressBar::new(total as u64) } else { indicatif::ProgressBar::hidden() };
     bar.set_style(
         indicatif::ProgressStyle::with_template("synth {bar:32} {pos}/{len} [{elapsed_precise} < {eta_precise}] {msg}")
@@ -423,12 +447,24 @@ pub fn run(opts: &Options) -> Result<Outcome> {
     let every = opts.checkpoint_every;
     let mut engine;
     let mut content_targets;
+    let mut gpu_memory_mb: Option<f64> = None;
     loop {
         let k = state.scale;
-        engine = CpuEngine::new(&net, Domain::Surface(pres[k].tables()))?;
+        let tables_k = pres[k].tables();
+        engine = match engine_choice::gpu_engine(engine_pick, gpu_ctx.as_ref(), &net, &tables_k)? {
+            Some(g) => engine_choice::Built::Gpu(g),
+            None => engine_choice::Built::Cpu(CpuEngine::new(&net, Domain::Surface(tables_k.clone()))?),
+        };
+        if k == first_scale {
+            let on = match &engine {
+                engine_choice::Built::Gpu(g) => format!(" on {}", g.adapter_name()),
+                engine_choice::Built::Cpu(_) => String::new(),
+            };
+            bar.suspend(|| eprintln!("synth: engine {}{on}", engine.name()));
+        }
         // Content features of the (single-scale) content texels on this engine.
         content_targets = match &content {
-            Some(c) => Some(engine.content_features(&c.texels)?),
+            Some(c) => Some(engine.as_dyn().content_features(&c.texels)?),
             None => None,
         };
         let objective = Objective {
@@ -436,7 +472,7 @@ pub fn run(opts: &Options) -> Result<Outcome> {
             content: content_targets.as_ref().zip(opts.content.as_ref()).map(|(f, c)| Content { features: f, weight: c.weight }),
         };
         let res = plan.resolutions[k];
-        optimize_with(&mut engine, &objective, &mut state, plan.end(k), |s| plan.lr(opts.lr, &opts.milestones, s), |s| {
+        let each = |s: &Checkpoint| {
             bar.set_position(s.step as u64);
             let scale = if plan.len() > 1 { format!("{res}² ") } else { String::new() };
             bar.set_message(format!("{scale}loss {:.4e}", s.losses.last().copied().unwrap_or(f64::NAN)));
@@ -444,7 +480,15 @@ pub fn run(opts: &Options) -> Result<Outcome> {
                 atomic::write_bytes(&ckpt_path, &s.to_bytes()?)?;
             }
             Ok(())
-        })
+        };
+        let lr_at = |s: usize| plan.lr(opts.lr, &opts.milestones, s);
+        match &mut engine {
+            engine_choice::Built::Gpu(g) => gpu_loop::optimize_with(g, objective.style, &mut state, plan.end(k), lr_at, every, each).inspect(|_| {
+                let mb = g.memory_bytes() as f64 / (1u64 << 20) as f64;
+                gpu_memory_mb = Some(gpu_memory_mb.map_or(mb, |m: f64| m.max(mb)));
+            }),
+            engine_choice::Built::Cpu(c) => optimize_with(c, &objective, &mut state, plan.end(k), lr_at, each),
+        }
         .map_err(|e| {
             // A failed loop leaves no empty output directory it created (remove_dir removes
             // only an empty one: a checkpoint already written stays).
@@ -495,11 +539,11 @@ pub fn run(opts: &Options) -> Result<Outcome> {
         Some((f, c)) => {
             let objective = Objective { style: final_targets, content: Some(Content { features: f, weight: c.weight }) };
             let mut g = vec![0.0f32; state.texels.len()];
-            let l = engine.loss_grad(&state.texels, &objective, &mut g)?;
+            let l = engine.as_dyn().loss_grad(&state.texels, &objective, &mut g)?;
             (l.total, Some([l.style, l.content]))
         }
         None => {
-            let final_grams = engine.grams(&state.texels)?;
+            let final_grams = engine.as_dyn().grams(&state.texels)?;
             (final_grams.iter().zip(final_targets).map(|(g, t)| g.mse(t)).sum::<f64>() / final_targets.len() as f64, None)
         }
     };
@@ -556,5 +600,8 @@ pub fn run(opts: &Options) -> Result<Outcome> {
         memory_estimate_mb: est.total_mb(),
         content: content_json,
         seam_ratio,
+        engine: engine.name().to_string(),
+        adapter: gpu_ctx.as_ref().filter(|_| engine.name() == "gpu").map(|c| c.adapter_name()),
+        gpu_memory_mb,
     })
 }
