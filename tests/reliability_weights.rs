@@ -146,7 +146,9 @@ fn absurd_weights_and_non_utf8_outputs_exit_2_leaving_nothing() {
     let o = run(&huge, out.as_os_str());
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("huge.safetensors") && err.trim_end().lines().count() == 1, "{err}");
+    // Our own lines only: probing the GPU (synth's default `auto`) may load Vulkan drivers that
+    // print theirs (Mesa without XDG_RUNTIME_DIR).
+    assert!(err.contains("huge.safetensors") && err.lines().filter(|l| l.starts_with("synth:")).count() == 1, "{err}");
     assert!(!out.exists(), "output directory left behind");
 
     #[cfg(unix)]

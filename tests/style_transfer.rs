@@ -282,9 +282,9 @@ fn style_transfer_keeps_the_content_while_the_style_loss_falls() {
     let rows: Vec<Vec<f64>> = csv.lines().skip(1).map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
     assert_eq!(csv.lines().next(), Some("step,loss,scale,style,content"));
     assert_eq!(rows.len(), 30);
-    assert_eq!(rows[0][3], 0.0, "texture starts from the content");
-    assert!(rows.iter().all(|r| (r[1] - r[2] - r[3]).abs() <= 1e-6 * r[1]), "loss = style + content");
-    let style0 = rows[0][2];
+    assert_eq!(rows[0][4], 0.0, "texture starts from the content");
+    assert!(rows.iter().all(|r| (r[1] - r[3] - r[4]).abs() <= 1e-6 * r[1]), "loss = style + content");
+    let style0 = rows[0][3];
     let c = out.content.as_ref().unwrap();
     let (style_final, content_final) = (c["final_style"].as_f64().unwrap(), c["final_content"].as_f64().unwrap());
     // Without the content term (weight 0, same start) the stripes fade much more.
@@ -330,7 +330,7 @@ fn resume_fingerprint_includes_the_content() {
     assert_eq!(resumed.steps_run, 1);
     let csv = std::fs::read_to_string(&resumed.loss_csv).unwrap();
     assert_eq!(csv.lines().count(), 4);
-    assert!(csv.lines().all(|l| l.split(',').count() == 4));
+    assert!(csv.lines().all(|l| l.split(',').count() == 5));
     // Another content image, or another weight: another run, refused.
     for o in [opts(&b, 1e3, 4), opts(&a, 2e3, 4)] {
         let e = surftex::synth::run(&o).unwrap_err();

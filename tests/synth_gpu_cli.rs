@@ -60,14 +60,23 @@ fn engine_gpu_runs_resumes_and_auto_avoids_cpu_adapters() {
     let ja = json(&o);
     assert_eq!(ja["engine"], "gpu", "{ja}");
     let adapter = ja["adapter"].as_str().expect("adapter named").to_string();
-    assert!(String::from_utf8_lossy(&o.stderr).contains(&adapter), "stderr names the adapter");
+    // Without --quiet, stderr names the engine and the adapter too.
+    let loud: Vec<String> = args(&tmp.path().join("loud"), "1", "gpu", &[]).into_iter().filter(|a| a != "--quiet").collect();
+    let o = run(loud, &[]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains(&format!("synth: engine gpu on {adapter}")), "stderr names the adapter");
     json(&run(args(&b, "2", "gpu", &[]), &[]));
     let jb = json(&run(args(&b, "4", "gpu", &["--resume"]), &[]));
     assert_eq!(jb["steps_run"], 2);
     assert_eq!(std::fs::read(a.join("texture.png")).unwrap(), std::fs::read(b.join("texture.png")).unwrap());
     let csv = |d: &Path| std::fs::read_to_string(d.join("loss.csv")).unwrap();
     assert_eq!(csv(&a), csv(&b));
-    assert!(ja["final_loss"].as_f64().unwrap() < ja["initial_loss"].as_f64().unwrap());
+    // The same run on the CPU engine: the same losses within float tolerance (4 steps from the
+    // seeded start need not lower the loss at lr 0.1; equality with the CPU engine is the check).
+    let c = tmp.path().join("c");
+    let jc = json(&run(args(&c, "4", "cpu", &[]), &[]));
+    assert_eq!(jc["engine"], "cpu");
+    let rel = |k: &str| (ja[k].as_f64().unwrap() - jc[k].as_f64().unwrap()).abs() / jc[k].as_f64().unwrap();
+    assert!(rel("initial_loss") < 1e-5 && rel("final_loss") < 1e-3, "gpu {ja}\ncpu {jc}");
 
     // auto: the GPU engine only on a hardware adapter (lavapipe is a CPU adapter).
     let hardware = GpuContext::new(AdapterPolicy::HardwareOnly).unwrap().is_some();

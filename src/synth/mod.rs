@@ -394,7 +394,6 @@ pub fn run(opts: &Options) -> Result<Outcome> {
         (true, _) => engine_choice::EngineChoice::Cpu,
         (false, e) => e,
     };
-    let gpu_ctx = engine_choice::context(engine_pick)?;
     let mut targets = Vec::with_capacity(plan.len());
     for (p, &r) in pres.iter().zip(&plan.resolutions) {
         targets.push(style_targets(&net, &opts.style, style_factor(opts, p, r, finest)?)?);
@@ -431,6 +430,9 @@ pub fn run(opts: &Options) -> Result<Outcome> {
         };
         Checkpoint::fresh(texels, print)
     };
+    // After every input check: probing the device loads the Vulkan drivers, which may print
+    // their own lines on stderr.
+    let gpu_ctx = engine_choice::context(engine_pick)?;
     let created_out = !opts.out.exists();
     std::fs::create_dir_all(&opts.out).map_err(|e| Error::io(&opts.out, e))?;
 
@@ -455,7 +457,7 @@ pub fn run(opts: &Options) -> Result<Outcome> {
             Some(g) => engine_choice::Built::Gpu(g),
             None => engine_choice::Built::Cpu(CpuEngine::new(&net, Domain::Surface(tables_k.clone()))?),
         };
-        if k == first_scale {
+        if k == first_scale && opts.progress {
             let on = match &engine {
                 engine_choice::Built::Gpu(g) => format!(" on {}", g.adapter_name()),
                 engine_choice::Built::Cpu(_) => String::new(),
