@@ -90,3 +90,34 @@ fn refuses_batch_norm_and_broken_checkpoints() {
     let msg = input_msg(surftex::weights::import(&fixture("vgg19_r32_timm.safetensors"), &dir.path().join("o.safetensors"), None));
     assert!(msg.contains("[64, 3, 3, 3]"), "{msg}");
 }
+
+/// A zip entry whose declared size is far beyond what the archive can hold is refused before
+/// anything is allocated on it (fuzzing found a 50 kB file that asked for 2 GB and aborted).
+#[test]
+fn refuses_a_zip_entry_that_claims_more_than_the_archive_holds() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bytes = std::fs::read(fixture("vgg16_r32_torchvision.pth")).unwrap();
+    // Patch the uncompressed size of the `…/data.pkl` entry in its local header (offset 22 of
+    // `PK\x03\x04`) and in the central directory (offset 24 of `PK\x01\x02`).
+    let huge = 0x7F00_0006u32.to_le_bytes();
+    let mut patched = 0;
+    for i in 0..bytes.len().saturating_sub(46) {
+        let (sig, name_at, size_at) = match &bytes[i..i + 4] {
+            b"PK\x03\x04" => (30, 26, 22),
+            b"PK\x01\x02" => (46, 28, 24),
+            _ => continue,
+        };
+        let name_len = u16::from_le_bytes([bytes[i + name_at], bytes[i + name_at + 1]]) as usize;
+        if bytes.get(i + sig..i + sig + name_len).is_some_and(|n| n.ends_with(b"data.pkl")) {
+            bytes[i + size_at..i + size_at + 4].copy_from_slice(&huge);
+            patched += 1;
+        }
+    }
+    assert_eq!(patched, 2, "local header and central directory entry of data.pkl");
+    let p = dir.path().join("claims.pth");
+    std::fs::write(&p, &bytes).unwrap();
+    let dst = dir.path().join("claims.safetensors");
+    let msg = input_msg(import_with(&p, &dst, &ImportOptions { widths: Widths::Reduced, ..Default::default() }));
+    assert!(msg.contains("claims"), "{msg}");
+    assert!(!dst.exists());
+}

@@ -79,9 +79,17 @@ fn read_zip<'a>(path: &Path, map: &'a [u8]) -> Result<(Value, Storages<'a>)> {
         .clone();
     let prefix = pkl.strip_suffix("data.pkl").expect("suffix").to_string();
     let read = |zip: &mut zip::ZipArchive<std::io::Cursor<&[u8]>>, name: &str| -> Result<Vec<u8>> {
-        let mut f = zip.by_name(name).map_err(|e| bad(format!("zip entry {name}: {e}")))?;
-        let mut v = Vec::with_capacity(f.size() as usize);
-        f.read_to_end(&mut v).map_err(|e| bad(format!("zip entry {name}: {e}")))?;
+        let f = zip.by_name(name).map_err(|e| bad(format!("zip entry {name}: {e}")))?;
+        // The declared size is the file's word, not a fact: allocating on it let a 50 kB file
+        // ask for 2 GB (found by fuzzing). An entry cannot expand past deflate's ~1032:1 of the
+        // whole archive, and nothing past the declared size is read.
+        let declared = f.size();
+        let bound = (map.len() as u64).saturating_mul(1032);
+        if declared > bound {
+            return Err(bad(format!("zip entry {name} claims {declared} bytes, more than a {}-byte archive can hold", map.len())));
+        }
+        let mut v = Vec::with_capacity(declared as usize);
+        f.take(declared).read_to_end(&mut v).map_err(|e| bad(format!("zip entry {name}: {e}")))?;
         Ok(v)
     };
     if names.iter().any(|n| *n == format!("{prefix}byteorder")) {
