@@ -20,7 +20,6 @@
 //! `SEAMS_STEPS` (default 60), `DOTS_STEPS` (default 150), `ASSETS`, `CACHE`, `WEIGHTS`.
 //! Unwraps come from (and go to) the cache; everything else is computed in a temp dir.
 
-use glam::{DVec2, DVec3};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use surftex::measure::{dots, seam};
@@ -85,28 +84,6 @@ fn laid_on_atlas(style: &Path, w: usize, h: usize) -> Rgb {
     seam::quantized(&Rgb { width: w, height: h, data })
 }
 
-/// A flat unit square in z = 0 as an n×n grid of quads, UV = (x, y): isometric, one chart.
-fn flat_grid(n: usize) -> Mesh {
-    let mut m = Mesh::default();
-    for j in 0..=n {
-        for i in 0..=n {
-            let (x, y) = (i as f64 / n as f64, j as f64 / n as f64);
-            m.positions.push(DVec3::new(x, y, 0.0));
-            m.uvs.push(DVec2::new(x, y));
-        }
-    }
-    let v = |i: usize, j: usize| (j * (n + 1) + i) as u32;
-    for j in 0..n {
-        for i in 0..n {
-            for t in [[v(i, j), v(i + 1, j), v(i + 1, j + 1)], [v(i, j), v(i + 1, j + 1), v(i, j + 1)]] {
-                m.triangles.push(t);
-                m.uv_triangles.push(t);
-            }
-        }
-    }
-    m
-}
-
 fn main() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let assets = PathBuf::from(env("ASSETS", &root.join("../shared/assets").to_string_lossy()));
@@ -154,7 +131,7 @@ fn main() {
 
     // 2. Dots: closed curved mesh vs flat grid, same chain (precompute, synth, written texture).
     let mut dot_rows = Vec::new();
-    let dot_meshes = if parts.contains("dots") { vec![("spot (closed, curved)", unwrapped(&assets, &cache, "spot", res)), ("flat grid", flat_grid(32))] } else { Vec::new() };
+    let dot_meshes = if parts.contains("dots") { vec![("spot (closed, curved)", unwrapped(&assets, &cache, "spot", res)), ("flat grid", precompute::shapes::grid(32, 1.0))] } else { Vec::new() };
     for (label, mesh) in dot_meshes {
         let dir = w.join(format!("dots-{}", dot_rows.len()));
         std::fs::create_dir_all(&dir).unwrap();

@@ -8,7 +8,6 @@ mod engine_util;
 mod synth_util;
 
 use engine_util::random_image;
-use glam::{DVec2, DVec3};
 use surftex::engine::gpu::{AdapterPolicy, GpuContext};
 use surftex::engine::{CpuEngine, Domain, Engine, GpuEngine, Gram, LayerSet, Network, Objective};
 use surftex::mesh::Mesh;
@@ -30,28 +29,6 @@ fn vgg16() -> Option<Network> {
     let w = synth_util::default_weights()?;
     let vgg = surftex::weights::Vgg::load(&w).unwrap();
     Some(Network::new(&vgg, &LayerSet::All, "test").unwrap())
-}
-
-/// A k×k grid of quads over [0,1]² in the z = 0 plane, UV = (x, y).
-fn flat_grid(k: usize) -> Mesh {
-    let mut m = Mesh::default();
-    for j in 0..=k {
-        for i in 0..=k {
-            let (x, y) = (i as f64 / k as f64, j as f64 / k as f64);
-            m.positions.push(DVec3::new(x, y, 0.0));
-            m.uvs.push(DVec2::new(x, y));
-        }
-    }
-    let at = |i: usize, j: usize| (j * (k + 1) + i) as u32;
-    for j in 0..k {
-        for i in 0..k {
-            let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
-            m.triangles.push([a, b, c]);
-            m.triangles.push([a, c, d]);
-        }
-    }
-    m.uv_triangles = m.triangles.clone();
-    m
 }
 
 fn tables_of(mesh: &Mesh, res: u32) -> SurfaceTablesOwned {
@@ -118,7 +95,7 @@ fn teapot_64_agrees_with_the_cpu_engine() {
 #[test]
 fn flat_grid_32_agrees_with_the_cpu_engine() {
     let (Some(ctx), Some(net)) = (context(), vgg16()) else { return };
-    agree("flat grid 32²", &ctx, &net, &tables_of(&flat_grid(8), 32));
+    agree("flat grid 32²", &ctx, &net, &tables_of(&precompute::shapes::grid(8, 1.0), 32));
 }
 
 /// A plan that does not fit the adapter is refused before anything is allocated, with an
@@ -147,7 +124,7 @@ fn oversized_plan_is_refused_with_the_memory_it_needs() {
 fn repeatable_and_fifty_steps_follow_the_cpu_curve() {
     let Some(ctx) = context() else { return };
     let net = Network::new(&engine_util::random_vgg([8, 16, 16, 32, 32], 5), &LayerSet::All, "test").unwrap();
-    let tables = tables_of(&flat_grid(8), 32);
+    let tables = tables_of(&precompute::shapes::grid(8, 1.0), 32);
     let t = tables.view();
     let n = t.levels[0].count;
     let mut cpu = CpuEngine::new(&net, Domain::Surface(t.clone())).unwrap();

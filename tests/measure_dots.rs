@@ -2,33 +2,10 @@
 //! round dots of a known radius must measure aspect ≈ 1 and that radius with no spread;
 //! ellipses of axes 2:1 must measure aspect ≈ 2; two radii must show the spread.
 
-use glam::{DVec2, DVec3};
 use surftex::measure::dots;
-use surftex::mesh::Mesh;
 use surftex::precompute::{self, Params, TangentRule};
 
 const RES: u32 = 96;
-
-fn grid(n: usize) -> Mesh {
-    let mut m = Mesh::default();
-    for j in 0..=n {
-        for i in 0..=n {
-            let (x, y) = (i as f64 / n as f64, j as f64 / n as f64);
-            m.positions.push(DVec3::new(x, y, 0.0));
-            m.uvs.push(DVec2::new(x, y));
-        }
-    }
-    let v = |i: usize, j: usize| (j * (n + 1) + i) as u32;
-    for j in 0..n {
-        for i in 0..n {
-            for t in [[v(i, j), v(i + 1, j), v(i + 1, j + 1)], [v(i, j), v(i + 1, j + 1), v(i, j + 1)]] {
-                m.triangles.push(t);
-                m.uv_triangles.push(t);
-            }
-        }
-    }
-    m
-}
 
 /// Dark ellipses (semi-axes a·r, r/a in texels) on a light ground, on a lattice of pitch 24
 /// texels; `radius(k)` per dot.
@@ -49,7 +26,7 @@ fn paint(c: &precompute::Computed, a: f64, radius: impl Fn(usize) -> f64) -> Vec
 
 #[test]
 fn dots_of_known_shape_and_size() {
-    let mesh = grid(8);
+    let mesh = precompute::shapes::grid(8, 1.0);
     let c = precompute::compute(&mesh, &Params { width: RES, height: RES, levels: 1, tangents: TangentRule::Paper }).unwrap();
     let g = &c.graphs[0];
     let m = |col: &[f32]| dots::measure(&c.texel_position, &g.offsets, &g.neighbours, col, c.texel_size[0]);

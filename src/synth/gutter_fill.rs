@@ -5,7 +5,7 @@
 //! So bilinear filtering and the first mip levels of any viewer read, at a seam, what lies on
 //! the other side of it instead of a smear of the border texels.
 
-use super::image_io::{dilate, Rgb};
+use super::image_io::{dilate, placed, Rgb};
 use crate::error::{Error, Result};
 use crate::precompute::Precompute;
 use crate::tables::CORNERS;
@@ -16,13 +16,7 @@ pub fn texture(pre: &Precompute, texels: &[f32]) -> Result<Rgb> {
     let tables = pre.tables();
     let (w, h) = (tables.width as usize, tables.height as usize);
     let n = tables.levels.first().map_or(0, |l| l.count);
-    let mut data = vec![0.0f32; w * h * 3];
-    let mut filled = vec![false; w * h];
-    for (t, p) in tables.texel_pixel.iter().enumerate() {
-        let i = p[1] as usize * w + p[0] as usize;
-        data[i * 3..i * 3 + 3].copy_from_slice(&texels[t * 3..t * 3 + 3]);
-        filled[i] = true;
-    }
+    let (mut data, mut filled) = placed(&tables, texels);
     if let (Ok(px), Ok(ix), Ok(wt)) = (pre.get::<u32>("gutter_pixel"), pre.get::<u32>("gutter_tap_index"), pre.get::<f32>("gutter_tap_weight")) {
         let g = px.len() / 2;
         if px.len() != 2 * g || ix.len() != CORNERS * g || wt.len() != CORNERS * g {

@@ -41,6 +41,12 @@ pub fn load_style(path: &Path, scale: f64) -> Result<Rgb> {
 /// already-filled 8-neighbours, so bilinear and mip sampling never see a background colour.
 /// Pixels no ring reaches (an atlas with no used texel) stay black.
 pub fn dilated_texture(tables: &SurfaceTables, texels: &[f32]) -> Rgb {
+    let (data, filled) = placed(tables, texels);
+    dilate(tables.width as usize, tables.height as usize, data, filled)
+}
+
+/// The W×H×3 image with each used texel's colour at its pixel, and which pixels those are.
+pub fn placed(tables: &SurfaceTables, texels: &[f32]) -> (Vec<f32>, Vec<bool>) {
     let (w, h) = (tables.width as usize, tables.height as usize);
     let mut data = vec![0.0f32; w * h * 3];
     let mut filled = vec![false; w * h];
@@ -49,7 +55,7 @@ pub fn dilated_texture(tables: &SurfaceTables, texels: &[f32]) -> Rgb {
         data[i * 3..i * 3 + 3].copy_from_slice(&texels[t * 3..t * 3 + 3]);
         filled[i] = true;
     }
-    dilate(w, h, data, filled)
+    (data, filled)
 }
 
 /// Fill every pixel that is not `filled` by dilation (the rule of [`dilated_texture`]).

@@ -221,24 +221,11 @@ pub fn optimize(
     milestones: &[usize],
     each: impl FnMut(&Checkpoint) -> Result<()>,
 ) -> Result<()> {
-    optimize_objective(engine, &Objective::style(targets), state, steps, lr, milestones, each)
+    optimize_with(engine, &Objective::style(targets), state, steps, |step| scheduled_lr(lr, milestones, step), each)
 }
 
-/// [`optimize`] for any objective (style transfer: with a content term, whose per-step parts
-/// go to `state.loss_parts`).
-pub fn optimize_objective(
-    engine: &mut dyn Engine,
-    objective: &Objective,
-    state: &mut Checkpoint,
-    steps: usize,
-    lr: f64,
-    milestones: &[usize],
-    each: impl FnMut(&Checkpoint) -> Result<()>,
-) -> Result<()> {
-    optimize_with(engine, objective, state, steps, |step| scheduled_lr(lr, milestones, step), each)
-}
-
-/// [`optimize_objective`] with any learning-rate rule (`lr_at(step)`, global step), up to global
+/// [`optimize`] for any objective (style transfer: with a content term, whose per-step parts go
+/// to `state.loss_parts`) and any learning-rate rule (`lr_at(step)`, global step), up to global
 /// step `steps`.
 pub fn optimize_with(
     engine: &mut dyn Engine,
