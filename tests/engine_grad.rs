@@ -29,19 +29,7 @@ fn fd_check(engine: &mut CpuEngine, x: &[f32], target_img: &[f32]) {
         d[i] = 1.0;
         dirs.push(d);
     }
-    for d in &dirs {
-        let dn: f64 = d.iter().map(|v| (*v as f64).powi(2)).sum::<f64>().sqrt();
-        let h = 1e-3 / dn;
-        let plus: Vec<f32> = x.iter().zip(d).map(|(a, b)| a + (h * *b as f64) as f32).collect();
-        let minus: Vec<f32> = x.iter().zip(d).map(|(a, b)| a - (h * *b as f64) as f32).collect();
-        let fd = (eval(&plus) - eval(&minus)) / (2.0 * h);
-        let an: f64 = grad.iter().zip(d).map(|(g, v)| *g as f64 * *v as f64).sum();
-        let scale = gnorm * dn;
-        assert!(
-            (fd - an).abs() <= 2e-2 * an.abs() + 1e-3 * scale,
-            "directional derivative: finite differences {fd}, analytic {an} (|grad|·|d| = {scale})"
-        );
-    }
+    assert_directional_derivatives(&mut eval, &x, &grad, &dirs);
 }
 
 #[test]

@@ -65,19 +65,7 @@ fn content_gradient_matches_finite_differences() {
     };
     let mut dirs: Vec<Vec<f32>> = (0..3).map(|s| random_image(300, 200 + s).iter().map(|v| v - 0.5).collect()).collect();
     dirs.push(grad.iter().map(|g| (*g as f64 / gnorm) as f32).collect());
-    for d in &dirs {
-        let dn: f64 = d.iter().map(|v| (*v as f64).powi(2)).sum::<f64>().sqrt();
-        let h = 1e-3 / dn;
-        let plus: Vec<f32> = x.iter().zip(d).map(|(a, b)| a + (h * *b as f64) as f32).collect();
-        let minus: Vec<f32> = x.iter().zip(d).map(|(a, b)| a - (h * *b as f64) as f32).collect();
-        let fd = (eval(&plus) - eval(&minus)) / (2.0 * h);
-        let an: f64 = grad.iter().zip(d).map(|(g, v)| *g as f64 * *v as f64).sum();
-        let scale = gnorm * dn;
-        assert!(
-            (fd - an).abs() <= 2e-2 * an.abs() + 1e-3 * scale,
-            "directional derivative: finite differences {fd}, analytic {an} (|grad|·|d| = {scale})"
-        );
-    }
+    assert_directional_derivatives(&mut eval, &x, &grad, &dirs);
 }
 
 #[test]

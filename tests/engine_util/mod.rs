@@ -87,3 +87,22 @@ pub fn random_image(n: usize, seed: u64) -> Vec<f32> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     (0..n * 3).map(|_| rng.random_range(0.0..1.0f32)).collect()
 }
+
+/// Central finite differences of `eval` at `x` along each of `dirs` (step 1e-3 / |d|) agree
+/// with the analytic directional derivative `grad · d` within 2 % plus 1e-3 · |grad|·|d|.
+pub fn assert_directional_derivatives(eval: &mut dyn FnMut(&[f32]) -> f64, x: &[f32], grad: &[f32], dirs: &[Vec<f32>]) {
+    let gnorm: f64 = grad.iter().map(|g| (*g as f64).powi(2)).sum::<f64>().sqrt();
+    for d in dirs {
+        let dn: f64 = d.iter().map(|v| (*v as f64).powi(2)).sum::<f64>().sqrt();
+        let h = 1e-3 / dn;
+        let plus: Vec<f32> = x.iter().zip(d).map(|(a, b)| a + (h * *b as f64) as f32).collect();
+        let minus: Vec<f32> = x.iter().zip(d).map(|(a, b)| a - (h * *b as f64) as f32).collect();
+        let fd = (eval(&plus) - eval(&minus)) / (2.0 * h);
+        let an: f64 = grad.iter().zip(d).map(|(g, v)| *g as f64 * *v as f64).sum();
+        let scale = gnorm * dn;
+        assert!(
+            (fd - an).abs() <= 2e-2 * an.abs() + 1e-3 * scale,
+            "directional derivative: finite differences {fd}, analytic {an} (|grad|·|d| = {scale})"
+        );
+    }
+}
