@@ -2,7 +2,7 @@
 //! content-addressed file.
 //!
 //! The stages, each in its module:
-//! 1. [`texels`]: rasterize the UV layout (coverage rule there), texel size s (median rule),
+//! 1. [`texels`]: rasterize the UV layout (the coverage rule of [`crate::mesh::raster`]), texel size s (median rule),
 //!    border texels continued past their chart's border;
 //! 2. [`frames`]: tangent frames per texel (paper | vertex | smooth, from [`field`] | direction);
 //! 3. [`trace`] + [`taps`]: level-0 geodesic walks and bilinear taps, failure replacement;

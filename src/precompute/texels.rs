@@ -3,11 +3,10 @@
 //! Pixel space: X = u·W, Y = (1 − v)·H (row 0 at the top); texel (x, y) is the square
 //! [x, x+1] × [y, y+1], its centre (x + ½, y + ½).
 //!
-//! **Coverage rule.** A texel is used when some triangle's UV footprint overlaps its square with
-//! positive area (separating-axis test with strict inequalities). Every point inside a UV
-//! triangle therefore lies in a used texel, and every point of a chart lies in the closure of
-//! one; squares that a chart only touches along a pixel edge or at a corner are not used (on a
-//! pixel-aligned layout that would add a ring of texels outside every chart).
+//! **Used texels** follow the coverage rule of [`crate::mesh::raster`] (stated there once): a
+//! texel is used when some triangle's UV footprint overlaps its square with positive area. All
+//! of them are texels of the tables, border texels (below) included; unwrap's `utilization`
+//! counts the same set.
 //!
 //! **Surface point of a texel.** The triangle containing the texel centre (lowest index on
 //! ties). If none does (a *border texel*), the chart's parameterization is continued past its
@@ -25,7 +24,7 @@
 use crate::mesh::disjoint::DisjointSets;
 use super::trace::{clamp_bary, Surface, SurfacePoint};
 use crate::error::{Error, Result};
-use crate::mesh::{EdgeLink, Mesh};
+use crate::mesh::{raster, EdgeLink, Mesh};
 use glam::DVec2;
 use rayon::prelude::*;
 
@@ -174,32 +173,6 @@ pub fn charts(mesh: &Mesh, links: &[[EdgeLink; 3]]) -> Vec<u32> {
     sets.labels().0
 }
 
-/// Strict separating-axis overlap of a triangle with the square [x, x+1] × [y, y+1].
-fn overlaps(t: &[DVec2; 3], x: f64, y: f64) -> bool {
-    let (minx, maxx) = (t[0].x.min(t[1].x).min(t[2].x), t[0].x.max(t[1].x).max(t[2].x));
-    let (miny, maxy) = (t[0].y.min(t[1].y).min(t[2].y), t[0].y.max(t[1].y).max(t[2].y));
-    if maxx <= x || minx >= x + 1.0 || maxy <= y || miny >= y + 1.0 {
-        return false;
-    }
-    let sq = [DVec2::new(x, y), DVec2::new(x + 1.0, y), DVec2::new(x, y + 1.0), DVec2::new(x + 1.0, y + 1.0)];
-    for e in 0..3 {
-        let a = t[e];
-        let b = t[(e + 1) % 3];
-        let nrm = (b - a).perp();
-        if nrm == DVec2::ZERO {
-            return false; // zero-length edge: the triangle has no area
-        }
-        let tv = [nrm.dot(t[0]), nrm.dot(t[1]), nrm.dot(t[2])];
-        let (tmin, tmax) = (tv[0].min(tv[1]).min(tv[2]), tv[0].max(tv[1]).max(tv[2]));
-        let sv = sq.map(|p| nrm.dot(p));
-        let (smin, smax) = (sv.iter().cloned().fold(f64::INFINITY, f64::min), sv.iter().cloned().fold(f64::NEG_INFINITY, f64::max));
-        if tmax <= smin || tmin >= smax {
-            return false;
-        }
-    }
-    true
-}
-
 /// Barycentrics of `p` in triangle `t` (2D); `None` for a degenerate triangle.
 pub fn bary2(t: &[DVec2; 3], p: DVec2) -> Option<[f64; 3]> {
     let d = (t[1] - t[0]).perp_dot(t[2] - t[0]);
@@ -232,7 +205,9 @@ pub fn closest(t: &[DVec2; 3], p: DVec2) -> (f64, [f64; 3]) {
     best
 }
 
-/// Rasterize the UV layout at W×H.
+/// Rasterize the UV layout at W×H: the used texels ([`crate::mesh::raster`]'s coverage rule),
+/// each with the surface point of its centre (or its home face's closest point, for a border
+/// texel).
 pub fn rasterize(mesh: &Mesh, w: u32, h: u32) -> Result<Texels> {
     let nf = mesh.triangles.len();
     let bands = h.div_ceil(BAND) as usize;
@@ -241,17 +216,8 @@ pub fn rasterize(mesh: &Mesh, w: u32, h: u32) -> Result<Texels> {
         .into_par_iter()
         .map(|f| {
             let t = pixel_corners(mesh, f, w, h);
-            if t.iter().any(|p| !p.is_finite()) {
-                return None;
-            }
-            let minx = t[0].x.min(t[1].x).min(t[2].x).floor().max(0.0);
-            let maxx = (t[0].x.max(t[1].x).max(t[2].x).ceil() - 1.0).min(w as f64 - 1.0);
-            let miny = t[0].y.min(t[1].y).min(t[2].y).floor().max(0.0);
-            let maxy = (t[0].y.max(t[1].y).max(t[2].y).ceil() - 1.0).min(h as f64 - 1.0);
-            if maxx < minx || maxy < miny {
-                return None;
-            }
-            Some((t, minx as u32, maxx as u32, miny as u32, maxy as u32))
+            let [x0, x1, y0, y1] = raster::used_bounds(&t, w, h)?;
+            Some((t, x0, x1, y0, y1))
         })
         .collect();
     let mut band_faces: Vec<Vec<u32>> = vec![Vec::new(); bands];
@@ -271,24 +237,19 @@ pub fn rasterize(mesh: &Mesh, w: u32, h: u32) -> Result<Texels> {
             // Per pixel of the band: (squared distance of the centre to the face, face, bary).
             let mut best: Vec<(f64, u32, [f64; 3])> = vec![(f64::INFINITY, u32::MAX, [0.0; 3]); rows * w as usize];
             for &f in faces {
-                let (t, x0, x1, y0, y1) = tris[f as usize].unwrap();
-                for y in y0.max(r0)..=y1.min(r1 - 1) {
-                    for x in x0..=x1 {
-                        if !overlaps(&t, x as f64, y as f64) {
-                            continue;
-                        }
-                        let c = DVec2::new(x as f64 + 0.5, y as f64 + 0.5);
-                        let (d2, bc) = match bary2(&t, c) {
-                            Some(bc) if bc.iter().all(|&v| v >= 0.0) => (0.0, bc),
-                            Some(_) => closest(&t, c),
-                            None => continue,
-                        };
-                        let slot = &mut best[(y - r0) as usize * w as usize + x as usize];
-                        if d2 < slot.0 {
-                            *slot = (d2, f, bc);
-                        }
+                let t = tris[f as usize].unwrap().0;
+                raster::for_each_used_texel_px(&t, w, h, r0..r1, |x, y| {
+                    let c = DVec2::new(x as f64 + 0.5, y as f64 + 0.5);
+                    let (d2, bc) = match bary2(&t, c) {
+                        Some(bc) if bc.iter().all(|&v| v >= 0.0) => (0.0, bc),
+                        Some(_) => closest(&t, c),
+                        None => return,
+                    };
+                    let slot = &mut best[(y - r0) as usize * w as usize + x as usize];
+                    if d2 < slot.0 {
+                        *slot = (d2, f, bc);
                     }
-                }
+                });
             }
             best.iter()
                 .enumerate()

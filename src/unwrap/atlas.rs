@@ -3,8 +3,8 @@
 //!
 //! xatlas computes charts and parameterizes them; one quick xatlas packing (resizable atlas)
 //! gives each chart's parameterization as a similarity-transformed copy, which is all we take
-//! from it. Every packing is then checked with our coverage rule ([`crate::mesh::raster`]): no
-//! texel may be touched by two charts, and charts keep at least `padding` free texels apart.
+//! from it. Every packing is then checked with the touch rule of [`crate::mesh::raster`] (stricter
+//! than the coverage rule of used texels): no texel may be touched by two charts, and charts keep at least `padding` free texels apart.
 
 use super::ffi;
 use super::pack::{self, Chart};
@@ -277,7 +277,7 @@ pub fn pack_charts(mesh: &Mesh, xc: &XatlasCharts, params: PackParams) -> Result
 /// What rasterizing the charts at the target resolution finds.
 #[derive(Clone, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct PackingCheck {
-    /// Texels touched by at least one triangle.
+    /// Texels touched by at least one triangle (the touch rule; `utilization` counts used ones).
     pub covered_texels: u64,
     /// Texels touched by triangles of two or more different charts.
     pub overlap_texels: u64,
@@ -293,7 +293,7 @@ impl PackingCheck {
     }
 }
 
-/// Rasterize every face with the shared coverage rule at `resolution`² and check that no texel
+/// Rasterize every face with the touch rule of [`crate::mesh::raster`] at `resolution`² and check that no texel
 /// is shared between charts and that charts keep `padding` free texels between them.
 pub fn check_packing(
     uvs: &[DVec2],

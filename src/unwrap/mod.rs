@@ -89,8 +89,9 @@ pub struct Report {
     /// Why input UVs were not kept (with `--keep-uvs`).
     pub keep_uvs_rejected: Option<String>,
     pub charts: usize,
-    /// Fraction of the resolution² texels touched by a triangle (the coverage rule of
-    /// [`crate::mesh::raster`], the same one precompute uses for used texels).
+    /// Fraction of the resolution² texels used under the coverage rule of
+    /// [`crate::mesh::raster`] (a triangle overlaps the texel with positive area): the texels
+    /// precompute makes at that resolution, border texels included.
     pub utilization: f64,
     /// UV area over [0,1]² area.
     pub uv_area_fraction: f64,

@@ -3,16 +3,16 @@
 //! Why not xatlas's own packer (0.1.3, the version `xatlas-rs` vendors): it scales each chart
 //! by `surface area / UV area` instead of its square root, so texel density differs from chart
 //! to chart (area distortion 1.5–5 on the test meshes); it "rotates" charts by swapping u and v,
-//! which mirrors them; it tests placement with its own rasterization rather than the coverage
-//! rule precompute uses; and its random placement leaves 40–60 % of a 1024² atlas used. No
+//! which mirrors them; it tests placement with its own rasterization rather than our texel
+//! rules; and its random placement leaves 40–60 % of a 1024² atlas used. No
 //! crate packs arbitrary shapes on a texel grid (rectangle packers waste the space around
 //! non-rectangular charts), so this module does it:
 //!
 //! 1. Each chart's parameterization (from xatlas) is scaled to world units (UV area = surface
 //!    area), unmirrored if its winding is reversed, and turned a quarter (a true rotation)
 //!    when taller than wide.
-//! 2. For a density `d` (texels per world unit), each chart is rasterized with the shared rule
-//!    ([`crate::mesh::raster`]) into a bitmask, which is dilated by the padding `P`.
+//! 2. For a density `d` (texels per world unit), each chart is rasterized with the touch rule of
+//!    [`crate::mesh::raster`] (a superset of the texels precompute uses) into a bitmask, which is dilated by the padding `P`.
 //! 3. Charts, tallest first, go where the dilated mask meets no texel of the charts already
 //!    placed (so any two charts keep `P` free texels between them and never share one),
 //!    upright or turned a quarter, whichever keeps the chart's lower edge higher (the first

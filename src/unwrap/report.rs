@@ -126,10 +126,12 @@ pub fn distortion(mesh: &Mesh) -> Distortion {
     out
 }
 
-/// Fraction of the texture's texels the layout covers, and the UV area fraction of [0,1]².
+/// Fraction of the texture's texels the layout uses (the coverage rule of
+/// [`crate::mesh::raster`]: exactly the texels precompute makes at this resolution), and the UV
+/// area fraction of [0,1]².
 pub fn utilization(mesh: &Mesh, resolution: u32) -> (f64, f64) {
-    let counts = crate::mesh::raster::coverage_counts(mesh, resolution, resolution);
-    let covered = counts.iter().filter(|&&c| c > 0).count() as f64;
+    let used = crate::mesh::raster::used_mask(mesh, resolution, resolution);
+    let covered = used.iter().filter(|&&u| u).count() as f64;
     let mut uv_area = 0.0;
     for f in 0..mesh.triangles.len() {
         let [a, b, c] = mesh.uv_corners(f);
