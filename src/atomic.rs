@@ -2,18 +2,23 @@
 //! it over the final name, fsync the directory. A crash or kill never leaves an incomplete file
 //! under a final name; at worst a `.tmp-<pid>-*` file, which the next run that locks the same
 //! cache entry removes ([`remove_stale_temporaries`]).
+//!
+//! The temporary file is `tempfile`'s [`NamedTempFile`] (unique name created with O_EXCL, removed
+//! on drop, [`NamedTempFile::persist`] renames it); what this module adds is the fsyncs, the
+//! `.tmp-<pid>-` prefix that lets a later run tell a dead writer's leftovers from a live one's,
+//! and permissions as for any new file (0666 less the umask; tempfile's default is 0600).
 
 use crate::error::{Error, Result};
-use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use tempfile::NamedTempFile;
 
 /// A file being written; becomes visible under its final name only on [`AtomicFile::commit`].
 /// Dropped without commit, the temporary file is removed.
 pub struct AtomicFile {
     tmp: PathBuf,
     dest: PathBuf,
-    writer: Option<BufWriter<File>>,
+    writer: BufWriter<NamedTempFile>,
 }
 
 impl AtomicFile {
@@ -22,46 +27,43 @@ impl AtomicFile {
         let dir = dest.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
         let name = dest.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-        let tmp = dir.join(format!(".tmp-{}-{}-{}", std::process::id(), unique(), name));
-        let f = File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
-        Ok(AtomicFile { tmp, dest, writer: Some(BufWriter::with_capacity(1 << 20, f)) })
+        let prefix = format!(".tmp-{}-", std::process::id());
+        let suffix = format!("-{name}");
+        let mut b = tempfile::Builder::new();
+        b.prefix(&prefix).suffix(&suffix);
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            b.permissions(std::fs::Permissions::from_mode(0o666));
+        }
+        let f = b.tempfile_in(dir).map_err(|e| Error::io(dir.join(format!("{prefix}*{suffix}")), e))?;
+        Ok(AtomicFile { tmp: f.path().to_path_buf(), dest, writer: BufWriter::with_capacity(1 << 20, f) })
     }
 
-    pub fn writer(&mut self) -> &mut BufWriter<File> {
-        self.writer.as_mut().expect("writer present until commit")
+    pub fn writer(&mut self) -> &mut BufWriter<NamedTempFile> {
+        &mut self.writer
     }
 
     /// Flush, fsync, rename into place, fsync the directory.
-    pub fn commit(mut self) -> Result<PathBuf> {
-        let w = self.writer.take().expect("writer present until commit");
-        let f = w.into_inner().map_err(|e| Error::io(&self.tmp, e.into_error()))?;
-        f.sync_all().map_err(|e| Error::io(&self.tmp, e))?;
-        drop(f);
-        std::fs::rename(&self.tmp, &self.dest).map_err(|e| Error::io(&self.dest, e))?;
+    pub fn commit(self) -> Result<PathBuf> {
+        let f = self.writer.into_inner().map_err(|e| Error::io(&self.tmp, e.into_error()))?;
+        f.as_file().sync_all().map_err(|e| Error::io(&self.tmp, e))?;
+        f.persist(&self.dest).map_err(|e| Error::io(&self.dest, e.error))?;
         if let Some(dir) = self.dest.parent() {
-            if let Ok(d) = File::open(if dir.as_os_str().is_empty() { Path::new(".") } else { dir }) {
+            if let Ok(d) = std::fs::File::open(if dir.as_os_str().is_empty() { Path::new(".") } else { dir }) {
                 let _ = d.sync_all();
             }
         }
-        Ok(self.dest.clone())
+        Ok(self.dest)
     }
 }
 
 impl Write for AtomicFile {
     fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        self.writer().write(buf)
+        self.writer.write(buf)
     }
     fn flush(&mut self) -> std::io::Result<()> {
-        self.writer().flush()
-    }
-}
-
-impl Drop for AtomicFile {
-    fn drop(&mut self) {
-        if self.writer.is_some() {
-            self.writer = None;
-            let _ = std::fs::remove_file(&self.tmp);
-        }
+        self.writer.flush()
     }
 }
 
@@ -82,16 +84,6 @@ pub fn write_with(
     let tmp = f.tmp.clone();
     fill(f.writer()).map_err(|e| Error::io(&tmp, e))?;
     f.commit()
-}
-
-fn unique() -> u64 {
-    use std::sync::atomic::{AtomicU64, Ordering};
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let t = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_nanos() as u64)
-        .unwrap_or(0);
-    t ^ (COUNTER.fetch_add(1, Ordering::Relaxed) << 48)
 }
 
 /// Remove the `.tmp-<pid>-…` files in `dir` whose writer process is gone (killed mid-write).

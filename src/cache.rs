@@ -42,6 +42,12 @@ impl KeyBuilder {
         k.u64("format_version", format_version as u64);
         k
     }
+    /// A builder without the `stage` and `format_version` fields, for a print that frames its
+    /// own format label as its first field (synth's checkpoint fingerprint).
+    pub fn unstaged() -> Self {
+        KeyBuilder { hasher: blake3::Hasher::new() }
+    }
+    /// One field: label length (u64 LE), label, value length (u64 LE), value.
     pub fn bytes(&mut self, label: &str, bytes: &[u8]) -> &mut Self {
         self.hasher.update(&(label.len() as u64).to_le_bytes());
         self.hasher.update(label.as_bytes());
@@ -151,9 +157,15 @@ fn same_file(f: &File, path: &Path) -> bool {
     }
 }
 
-/// Hex digest of a file's bytes.
-pub fn hash_file(path: &Path) -> Result<String> {
+/// BLAKE3 of a file's bytes (streamed, memory-mapped where possible): the one file hash of
+/// the crate (cache keys, unwrap's `entry.json`, weights' `blake3`, synth's fingerprint).
+pub fn file_digest(path: &Path) -> Result<blake3::Hash> {
     let mut h = blake3::Hasher::new();
     h.update_mmap_rayon(path).map_err(|e| Error::io(path, e))?;
-    Ok(h.finalize().to_hex().to_string())
+    Ok(h.finalize())
+}
+
+/// [`file_digest`] as 64 lowercase hex digits.
+pub fn hash_file(path: &Path) -> Result<String> {
+    Ok(file_digest(path)?.to_hex().to_string())
 }

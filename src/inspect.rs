@@ -5,8 +5,8 @@
 use crate::error::{Error, Result};
 use crate::precompute::{self, InspectOptions};
 use crate::weights::{self, Arch, ImportOptions, Preprocessing};
-use std::io::Read;
-use std::path::{Path, PathBuf};
+use crate::sniff::{self, Magic};
+use std::path::PathBuf;
 
 /// Everything `inspect` can be asked.
 #[derive(Clone, Debug, Default)]
@@ -48,14 +48,14 @@ pub fn run(req: &Request) -> Result<serde_json::Value> {
     if req.file.is_dir() {
         return textured(req);
     }
-    match sniff(&req.file)? {
-        Kind::Gltf => textured(req),
-        Kind::Precompute => precompute::inspect(
+    match sniff::file(&req.file)? {
+        Magic::Glb => textured(req),
+        Magic::Precompute => precompute::inspect(
             &req.file,
             &InspectOptions { verify: req.verify, export: req.export.clone(), png: req.png.clone() },
         ),
-        Kind::Safetensors => weights::describe(&req.file),
-        Kind::Unknown => Err(Error::input(
+        Magic::Safetensors => weights::describe(&req.file),
+        _ => Err(Error::input(
             &req.file,
             "not a surftex precompute file or safetensors weights (to convert ONNX/PyTorch/Keras \
              weights use `inspect FILE --import-to OUT.safetensors`)",
@@ -73,39 +73,4 @@ fn textured(req: &Request) -> Result<serde_json::Value> {
         j["dots"] = crate::measure::dots::of_texture(&pre, &img)?.json();
     }
     Ok(j)
-}
-
-enum Kind {
-    Gltf,
-    Precompute,
-    Safetensors,
-    Unknown,
-}
-
-fn sniff(path: &Path) -> Result<Kind> {
-    let mut f = std::fs::File::open(path).map_err(|e| Error::input(path, format!("cannot open: {e}")))?;
-    let mut head = [0u8; 9];
-    let n = read_up_to(&mut f, &mut head).map_err(|e| Error::io(path, e))?;
-    if n >= 8 && &head[..8] == precompute::MAGIC {
-        return Ok(Kind::Precompute);
-    }
-    if n >= 4 && &head[..4] == b"glTF" {
-        return Ok(Kind::Gltf);
-    }
-    // safetensors: u64 little-endian header length, then a JSON object.
-    if n == 9 && head[8] == b'{' {
-        return Ok(Kind::Safetensors);
-    }
-    Ok(Kind::Unknown)
-}
-
-fn read_up_to(f: &mut impl Read, buf: &mut [u8]) -> std::io::Result<usize> {
-    let mut n = 0;
-    while n < buf.len() {
-        match f.read(&mut buf[n..])? {
-            0 => break,
-            k => n += k,
-        }
-    }
-    Ok(n)
 }

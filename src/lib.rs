@@ -15,6 +15,7 @@
 //! - [`content`], [`ao`]: content textures for style transfer (layout image, textured mesh,
 //!   baked ambient occlusion).
 //! - [`cache`], [`atomic`], [`error`]: content-addressed artifacts, atomic writes, error types.
+//! - [`sniff`]: what a file is by its first bytes; [`text`]: labels in pictures (8×8 font).
 //! - [`limits`]: the input size limits (README's table), each raisable by an environment variable.
 
 pub mod atomic;
@@ -34,6 +35,8 @@ pub mod inspect;
 pub mod measure;
 pub mod cli;
 pub mod csr;
+pub mod sniff;
+pub mod text;
 pub mod ao;
 pub mod content;
 

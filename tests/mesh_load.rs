@@ -44,9 +44,7 @@ fn polygons_are_triangulated_and_vt_kept() {
     assert!(m.has_uvs());
     // The uv of each corner follows its position.
     for f in 0..3 {
-        for c in 0..3 {
-            let p = m.positions[m.triangles[f][c] as usize];
-            let t = m.uvs[m.uv_triangles[f][c] as usize];
+        for (p, t) in m.corners(f).into_iter().zip(m.uv_corners(f)) {
             let expect = if p == DVec3::new(0.5, 1.5, 0.0) { DVec2::new(0.5, 1.0) } else { p.truncate() };
             assert_eq!(t, expect);
         }
@@ -158,12 +156,10 @@ fn glb_round_trip_flips_v_back_and_rewelds() {
     assert_eq!(r.welded_vertices, 1);
     assert!(back.has_uvs());
     for f in 0..4 {
-        for c in 0..3 {
-            let a = m.positions[m.triangles[f][c] as usize];
-            let b = back.positions[back.triangles[f][c] as usize];
+        for (a, b) in m.corners(f).into_iter().zip(back.corners(f)) {
             assert!((a - b).abs().max_element() < 1e-6);
-            let ta = m.uvs[m.uv_triangles[f][c] as usize];
-            let tb = back.uvs[back.uv_triangles[f][c] as usize];
+        }
+        for (ta, tb) in m.uv_corners(f).into_iter().zip(back.uv_corners(f)) {
             assert!((ta - tb).abs().max_element() < 1e-6, "{ta} vs {tb}");
         }
     }

@@ -4,6 +4,7 @@
 //! byte-identical between identical runs; absurd weights and non-UTF-8 outputs exit 2.
 
 mod synth_util;
+mod weights_common;
 
 use std::path::Path;
 use std::process::Command;
@@ -11,31 +12,11 @@ use surftex::weights::{self, native, Vgg, Widths};
 
 fn small_vgg() -> Vgg {
     // VGG16 with every width divided by 32 (as the importer fixtures), deterministic values.
-    let mut cin = 3;
     let mut k = 0u32;
-    let blocks = surftex::weights::Arch::Vgg16
-        .block_sizes()
-        .iter()
-        .enumerate()
-        .map(|(b, &n)| {
-            (0..n)
-                .map(|c| {
-                    let cout = surftex::weights::BLOCK_WIDTHS[b] / 32;
-                    let mut v = |len: usize| (0..len).map(|_| { k += 1; ((k * 2654435761) % 1000) as f32 / 1000.0 - 0.5 }).collect::<Vec<f32>>();
-                    let l = surftex::weights::ConvLayer {
-                        name: format!("block{}_conv{}", b + 1, c + 1),
-                        in_channels: cin,
-                        out_channels: cout,
-                        weight: v(cout * cin * 9),
-                        bias: v(cout),
-                    };
-                    cin = cout;
-                    l
-                })
-                .collect()
-        })
-        .collect();
-    Vgg { arch: surftex::weights::Arch::Vgg16, preprocessing: surftex::weights::Preprocessing::CaffeBgr, blocks, source: "test".into(), license: "test".into() }
+    weights_common::vgg_of(surftex::weights::Arch::Vgg16, 32, surftex::weights::Preprocessing::CaffeBgr, || {
+        k += 1;
+        ((k * 2654435761) % 1000) as f32 / 1000.0 - 0.5
+    })
 }
 
 fn header_len(b: &[u8]) -> usize {

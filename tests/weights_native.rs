@@ -1,46 +1,19 @@
 //! The native weights format: round trip, determinism, and refusal of anything that is not a
 //! VGG16/19 conv stack of the expected shapes.
 
+mod weights_common;
+
 use rand::{Rng, SeedableRng};
+use weights_common::input_msg;
 use std::collections::HashMap;
 use std::path::Path;
-use surftex::weights::{self, native, Arch, ConvLayer, Preprocessing, Vgg, Widths, BLOCK_WIDTHS};
-use surftex::Error;
+use surftex::weights::{self, native, Arch, Preprocessing, Vgg, Widths};
 
 /// A VGG with random weights and every width divided by `div` (1 = the real shapes).
 fn random_vgg(arch: Arch, div: usize, seed: u64) -> Vgg {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let mut cin = 3;
-    let blocks = arch
-        .block_sizes()
-        .iter()
-        .enumerate()
-        .map(|(b, &n)| {
-            (0..n)
-                .map(|c| {
-                    let cout = BLOCK_WIDTHS[b] / div;
-                    let l = ConvLayer {
-                        name: format!("block{}_conv{}", b + 1, c + 1),
-                        in_channels: cin,
-                        out_channels: cout,
-                        weight: (0..cout * cin * 9).map(|_| rng.random_range(-1.0..1.0)).collect(),
-                        bias: (0..cout).map(|_| rng.random_range(-1.0..1.0)).collect(),
-                    };
-                    cin = cout;
-                    l
-                })
-                .collect()
-        })
-        .collect();
-    Vgg { arch, preprocessing: Preprocessing::TorchRgb, blocks, source: "test \"quoted\" ü".into(), license: "none".into() }
-}
-
-fn input_msg(r: surftex::Result<Vgg>) -> String {
-    match r {
-        Err(Error::Input { message, .. }) => message,
-        Err(e) => panic!("expected an input error, got {e}"),
-        Ok(_) => panic!("expected an input error, got weights"),
-    }
+    let vgg = weights_common::vgg_of(arch, div, Preprocessing::TorchRgb, || rng.random_range(-1.0..1.0));
+    Vgg { source: "test \"quoted\" ü".into(), license: "none".into(), ..vgg }
 }
 
 #[test]

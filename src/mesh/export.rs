@@ -136,7 +136,7 @@ fn push_accessor(
 /// The GLB bytes of a mesh (see the module docs).
 pub fn glb_bytes(mesh: &Mesh, texture_png: Option<&[u8]>) -> Result<Vec<u8>> {
     if let Some(png) = texture_png {
-        if !png.starts_with(b"\x89PNG\r\n\x1a\n") {
+        if crate::sniff::magic(png, png.len() as u64) != crate::sniff::Magic::Png {
             return Err(Error::Internal("write_glb: the texture is not PNG data".into()));
         }
     }

@@ -36,7 +36,7 @@ impl Format {
             Some("gltf") | Some("glb") => Format::Gltf,
             _ => {
                 let head = bytes.iter().copied().find(|b| !b.is_ascii_whitespace());
-                if bytes.starts_with(b"glTF") || head == Some(b'{') {
+                if crate::sniff::magic(bytes, bytes.len() as u64) == crate::sniff::Magic::Glb || head == Some(b'{') {
                     Format::Gltf
                 } else {
                     Format::Obj

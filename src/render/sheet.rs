@@ -1,5 +1,5 @@
 //! Contact sheets: views side by side, and comparison sheets with one labelled row per texture.
-//! Labels use the public-domain 8×8 bitmap font of `font8x8` (no font files, no rasterizer).
+//! Labels use the 8×8 bitmap font of [`crate::text`] (no font files, no rasterizer).
 
 use image::{Rgb, RgbImage};
 
@@ -63,31 +63,13 @@ fn contrast_ink(bg: [u8; 3]) -> [u8; 3] {
 }
 
 /// Draw `text` with its top-left corner at (x, y), each font pixel `scale`² image pixels;
-/// clipped at the image edge, characters outside ASCII drawn as `?`.
+/// clipped at the image edge, characters outside printable ASCII drawn as `?` ([`crate::text`]).
 pub fn draw_text(img: &mut RgbImage, text: &str, x: u32, y: u32, scale: u32, ink: [u8; 3]) {
     let (iw, ih) = img.dimensions();
-    for (k, ch) in text.chars().enumerate() {
-        let code = if ch.is_ascii() && !ch.is_ascii_control() { ch as usize } else { b'?' as usize };
-        let glyph = font8x8::legacy::BASIC_LEGACY[code];
-        let gx = x + k as u32 * 8 * scale;
-        if gx >= iw {
-            break;
+    crate::text::for_each_pixel(text, scale, |dx, dy| {
+        let (px, py) = (x.saturating_add(dx), y.saturating_add(dy));
+        if px < iw && py < ih {
+            img.put_pixel(px, py, Rgb(ink));
         }
-        for (row, bits) in glyph.iter().enumerate() {
-            for col in 0..8u32 {
-                // font8x8 stores the leftmost pixel in bit 0.
-                if bits & (1 << col) == 0 {
-                    continue;
-                }
-                for dy in 0..scale {
-                    for dx in 0..scale {
-                        let (px, py) = (gx + col * scale + dx, y + row as u32 * scale + dy);
-                        if px < iw && py < ih {
-                            img.put_pixel(px, py, Rgb(ink));
-                        }
-                    }
-                }
-            }
-        }
-    }
+    });
 }

@@ -254,44 +254,37 @@ pub fn optimize_with(
 }
 
 fn fingerprint(opts: &Options, pre: &Precompute, layers: &[String], content: Option<&[f32]>) -> Result<String> {
-    let mut h = blake3::Hasher::new();
-    let mut field = |label: &str, bytes: &[u8]| {
-        h.update(&(label.len() as u64).to_le_bytes());
-        h.update(label.as_bytes());
-        h.update(&(bytes.len() as u64).to_le_bytes());
-        h.update(bytes);
-    };
-    field("format", checkpoint::FORMAT.as_bytes());
-    field("precompute", pre.key().as_bytes());
-    let style = std::fs::read(&opts.style).map_err(|e| Error::io(&opts.style, e))?;
-    field("style", blake3::hash(&style).as_bytes());
-    field("style_scale", &opts.style_scale.to_le_bytes());
-    let weights = std::fs::read(&opts.weights).map_err(|e| Error::io(&opts.weights, e))?;
-    field("weights", blake3::hash(&weights).as_bytes());
-    field("layers", layers.join(",").as_bytes());
-    field("seed", &opts.seed.to_le_bytes());
-    field("lr", &opts.lr.to_le_bytes());
+    // The cache's key framing; the file digests are the cache's file hash (raw 32 bytes).
+    let mut k = crate::cache::KeyBuilder::unstaged();
+    k.str("format", checkpoint::FORMAT);
+    k.str("precompute", pre.key());
+    k.bytes("style", crate::cache::file_digest(&opts.style)?.as_bytes());
+    k.f64("style_scale", opts.style_scale);
+    k.bytes("weights", crate::cache::file_digest(&opts.weights)?.as_bytes());
+    k.str("layers", &layers.join(","));
+    k.u64("seed", opts.seed);
+    k.f64("lr", opts.lr);
     let ms: Vec<u8> = opts.milestones.iter().flat_map(|m| (*m as u64).to_le_bytes()).collect();
-    field("milestones", &ms);
+    k.bytes("milestones", &ms);
     // Coarse-to-fine settings only when used, so single-scale checkpoints keep their prints.
     // The last scale's steps may grow on resume, as a single scale's may.
     if let Some(p) = opts.plan.as_ref().filter(|p| p.len() > 1) {
         let r: Vec<u8> = p.resolutions.iter().flat_map(|r| (*r as u64).to_le_bytes()).collect();
-        field("scales", &r);
+        k.bytes("scales", &r);
         let st: Vec<u8> = p.steps[..p.len() - 1].iter().flat_map(|s| (*s as u64).to_le_bytes()).collect();
-        field("scale_steps", &st);
+        k.bytes("scale_steps", &st);
     }
     if let Some(x) = opts.style_texel_size {
-        field("style_texel_size", &x.to_le_bytes());
+        k.f64("style_texel_size", x);
     }
     // Style transfer: the content texels themselves (whatever their source) and the term.
     if let (Some(c), Some(texels)) = (&opts.content, content) {
-        field("content_kind", c.source.kind().as_bytes());
-        field("content", blake3::hash(bytemuck::cast_slice(texels)).as_bytes());
-        field("content_weight", &c.weight.to_le_bytes());
-        field("content_layers", c.layers.join(",").as_bytes());
+        k.str("content_kind", c.source.kind());
+        k.bytes("content", blake3::hash(bytemuck::cast_slice(texels)).as_bytes());
+        k.f64("content_weight", c.weight);
+        k.str("content_layers", &c.layers.join(","));
     }
-    Ok(h.finalize().to_hex().to_string())
+    Ok(k.finish())
 }
 
 

@@ -1,5 +1,5 @@
-//! The loss curve as a PNG: log-scale y with a line per decade (labelled 1eN in a tiny bitmap
-//! font, so no font file is needed), linear x over the steps.
+//! The loss curve as a PNG: log-scale y with a line per decade (labelled 1eN with the 8×8 bitmap
+//! font of [`crate::text`], so no font file is needed), linear x over the steps.
 
 use crate::error::Result;
 use super::image_io::{png_bytes, Rgb};
@@ -31,30 +31,16 @@ impl Canvas {
             self.set(x.round() as i64, y.round() as i64 + 1, c);
         }
     }
-    /// Draw `s` with the 8×8 bitmap font the render sheets use (`font8x8`), each font pixel
-    /// `scale / 2` image pixels (so `scale` 2 keeps the 8-pixel advance of the layout).
-    fn text(&mut self, x: usize, y: usize, s: &str, scale: usize) {
-        let scale = (scale / 2).max(1);
-        for (k, ch) in s.chars().enumerate() {
-            let code = if ch.is_ascii() { ch as usize } else { b'?' as usize };
-            for (row, bits) in font8x8::legacy::BASIC_LEGACY[code].iter().enumerate() {
-                for col in 0..8 {
-                    // font8x8 stores the leftmost pixel in bit 0.
-                    if bits >> col & 1 == 1 {
-                        for sy in 0..scale {
-                            for sx in 0..scale {
-                                let px = x + (k * 8 + col) * scale + sx;
-                                self.set(px as i64, (y + row * scale + sy) as i64, [0.0; 3]);
-                            }
-                        }
-                    }
-                }
-            }
-        }
+    /// Draw `s` in black with its top-left corner at (x, y), one image pixel per font pixel
+    /// ([`crate::text`], the font the render sheets use).
+    fn text(&mut self, x: usize, y: usize, s: &str) {
+        crate::text::for_each_pixel(s, 1, |dx, dy| self.set((x + dx as usize) as i64, (y + dy as usize) as i64, [0.0; 3]));
     }
 }
 
-/// PNG bytes of the curve of `losses` (one per step; non-positive values are skipped).
+/// PNG bytes of the curve of `losses` (one per step). Values that are not finite and positive
+/// (NaN, ±∞, zero, negative: no logarithm to plot) are skipped: they set no decade line, and
+/// the curve joins the values on either side of them; the x axis still spans every step.
 pub fn loss_png(losses: &[f64]) -> Result<Vec<u8>> {
     let mut cv = Canvas { px: vec![1.0; W * H * 3] };
     let pos: Vec<(usize, f64)> = losses.iter().copied().enumerate().filter(|(_, v)| *v > 0.0 && v.is_finite()).collect();
@@ -73,15 +59,28 @@ pub fn loss_png(losses: &[f64]) -> Result<Vec<u8>> {
         while d <= hi {
             let y = TOP as f64 + ph * (hi - d) / (hi - lo);
             cv.line((LEFT as f64, y), ((W - RIGHT) as f64, y), [0.85; 3]);
-            cv.text(4, (y as usize).saturating_sub(5), &format!("1e{}", d as i64), 2);
+            cv.text(4, (y as usize).saturating_sub(5), &format!("1e{}", d as i64));
             d += 1.0;
         }
-        cv.text(LEFT, H - BOTTOM + 8, "0", 2);
+        cv.text(LEFT, H - BOTTOM + 8, "0");
         let last = format!("{steps}");
-        cv.text(W - RIGHT - last.len() * 8, H - BOTTOM + 8, &last, 2);
+        cv.text(W - RIGHT - last.len() * crate::text::ADVANCE as usize, H - BOTTOM + 8, &last);
         for w in pos.windows(2) {
             cv.line(to_px(w[0].0, w[0].1), to_px(w[1].0, w[1].1), [0.8, 0.1, 0.1]);
         }
     }
     png_bytes(&Rgb { width: W, height: H, data: cv.px })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::loss_png;
+
+    #[test]
+    fn values_without_a_logarithm_are_skipped() {
+        let skipped = loss_png(&[1.0, 0.5, -1.0, 0.1]).unwrap();
+        assert_eq!(loss_png(&[1.0, 0.5, f64::NAN, 0.1]).unwrap(), skipped);
+        assert_eq!(loss_png(&[1.0, 0.5, f64::INFINITY, 0.1]).unwrap(), skipped);
+        assert_ne!(loss_png(&[1.0, 0.5, 0.2, 0.1]).unwrap(), skipped);
+    }
 }

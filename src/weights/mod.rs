@@ -151,7 +151,7 @@ impl Vgg {
 pub fn describe(path: &Path) -> Result<serde_json::Value> {
     // Reduced-width files (test fixtures) are described too, and say so.
     let vgg = native::read(path, Widths::Reduced)?;
-    let hash = file_blake3(path)?;
+    let hash = crate::cache::hash_file(path)?;
     let bytes = std::fs::metadata(path).map_err(|e| Error::io(path, e))?.len();
     let standard = stack::is_standard(&vgg.blocks);
     let layers: Vec<serde_json::Value> = vgg
@@ -270,7 +270,7 @@ fn import_read(src: &Path, dst: &Path, opts: &ImportOptions, imported: Imported)
         license: opts.license.clone().unwrap_or_else(|| "unknown (not stated by the imported file)".into()),
     };
     native::write(dst, &vgg)?;
-    let hash = file_blake3(dst)?;
+    let hash = crate::cache::hash_file(dst)?;
     Ok(serde_json::json!({
         "imported": src.display().to_string(),
         "from_format": imported.format,
@@ -318,34 +318,14 @@ enum SourceFormat {
 }
 
 fn sniff(path: &Path) -> Result<SourceFormat> {
-    use std::io::Read;
-    let mut f = std::fs::File::open(path).map_err(|e| Error::input(path, format!("cannot open: {e}")))?;
-    let mut head = [0u8; 16];
-    let mut n = 0;
-    while n < head.len() {
-        match f.read(&mut head[n..]).map_err(|e| Error::io(path, e))? {
-            0 => break,
-            k => n += k,
-        }
-    }
-    let head = &head[..n];
+    use crate::sniff::Magic;
+    let (head, len) = crate::sniff::head(path)?;
     let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
-    // safetensors first: its 8-byte header length can begin with any byte, 0x80 (a pickle
-    // PROTO opcode) included, so the length must be checked as a length: below the file size,
-    // with the JSON header starting right after it.
-    let file_len = f.metadata().map(|m| m.len()).unwrap_or(0);
-    if head.len() >= 9 && head[8] == b'{' {
-        let header_len = u64::from_le_bytes(head[..8].try_into().unwrap_or([0; 8]));
-        if header_len >= 2 && header_len.saturating_add(8) <= file_len {
-            return Ok(SourceFormat::Safetensors);
-        }
-    }
-    // A zip (PyTorch ≥ 1.6) or a bare pickle: PROTO opcode 0x80 and a protocol number 2..=5.
-    if head.starts_with(b"PK\x03\x04") || (head.len() >= 2 && head[0] == 0x80 && (2..=5).contains(&head[1])) {
-        return Ok(SourceFormat::Torch);
-    }
-    if head.starts_with(b"\x89HDF\r\n\x1a\n") {
-        return Ok(SourceFormat::Keras);
+    match crate::sniff::magic(&head, len) {
+        Magic::Safetensors => return Ok(SourceFormat::Safetensors),
+        Magic::Zip | Magic::Pickle => return Ok(SourceFormat::Torch),
+        Magic::Hdf5 => return Ok(SourceFormat::Keras),
+        _ => {}
     }
     // ONNX is a bare protobuf with no magic; a ModelProto starts with field 1 (ir_version,
     // varint: byte 0x08) in every exporter we know, and the extension says it anyway.
@@ -356,11 +336,4 @@ fn sniff(path: &Path) -> Result<SourceFormat> {
         "this file (not ONNX, PyTorch .pth/.pt, safetensors or Keras .h5 by its first bytes{})",
         if ext.is_empty() { String::new() } else { format!(" and its extension .{ext}") }
     )))
-}
-
-/// BLAKE3 of a whole file, hex.
-pub fn file_blake3(path: &Path) -> Result<String> {
-    let mut h = blake3::Hasher::new();
-    h.update_mmap(path).map_err(|e| Error::io(path, e))?;
-    Ok(h.finalize().to_hex().to_string())
 }

@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
-use surftex::weights::Vgg;
+use surftex::weights::{Arch, ConvLayer, Preprocessing, Vgg, BLOCK_WIDTHS};
 use surftex::Error;
 
 pub fn fixture(name: &str) -> PathBuf {
@@ -37,4 +37,28 @@ pub fn assert_matches_reference(vgg: &Vgg, arch: &str) {
     }
     let expected = st.names().iter().filter(|n| n.starts_with(&format!("{arch}.")) && n.ends_with(".weight")).count();
     assert_eq!(count, expected);
+}
+
+/// A VGG of `arch` with every width divided by `div` (1 = the real shapes), its values drawn from
+/// `value` (per layer: the weights, then the biases), source and licence "test".
+pub fn vgg_of(arch: Arch, div: usize, preprocessing: Preprocessing, mut value: impl FnMut() -> f32) -> Vgg {
+    let mut cin = 3;
+    let blocks = arch
+        .block_sizes()
+        .iter()
+        .enumerate()
+        .map(|(b, &n)| {
+            (0..n)
+                .map(|c| {
+                    let cout = BLOCK_WIDTHS[b] / div;
+                    let weight = (0..cout * cin * 9).map(|_| value()).collect();
+                    let bias = (0..cout).map(|_| value()).collect();
+                    let l = ConvLayer { name: format!("block{}_conv{}", b + 1, c + 1), in_channels: cin, out_channels: cout, weight, bias };
+                    cin = cout;
+                    l
+                })
+                .collect()
+        })
+        .collect();
+    Vgg { arch, preprocessing, blocks, source: "test".into(), license: "test".into() }
 }
