@@ -64,7 +64,6 @@ fn synthesize(pre: &Path, style: &Path, weights: &Path, steps: usize, out: &Path
     o.steps = steps;
     o.milestones = vec![steps * 2 / 5, steps * 4 / 5];
     o.checkpoint_every = 0;
-    o.progress = false;
     let r = synth::run(&o).expect("synth");
     let (mesh, img, _) = surftex::measure::load_textured(out).expect("read output");
     let links = mesh.topology().links;

@@ -42,7 +42,7 @@ fn main() {
         let mut written = None;
         if let Some(out) = args.get(3) {
             let upstream = unwrap::cache_key(&input, &options)?;
-            let key = precompute::cli::key(&upstream, &params);
+            let key = precompute::stage::key(&upstream, &params);
             let path = precompute::file::write(out.as_ref(), &key, &upstream, &params, &computed)?;
             Precompute::open(&path)?; // read back and verify, as every reader does
             written = Some(path);

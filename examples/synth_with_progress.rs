@@ -1,9 +1,10 @@
 //! Run the texture optimization from Rust with a progress callback, then write the texture.
 //!
-//! `surftex::synth::run` (what the `synth` binary calls) takes no callback yet: it shows an
-//! indicatif bar on stderr or nothing. So this example drives the same pieces `run` does —
-//! network, style Gram targets, CPU engine, [`surftex::synth::optimize`] — and gets a call after
-//! every step, where an application could update its own progress display or stop early.
+//! `surftex::synth::run_with` (what the `synth` binary calls) reports its steps to a
+//! `surftex::stage::Progress` but cannot be stopped from it. So this example drives the same
+//! pieces `run_with` does — network, style Gram targets, CPU engine,
+//! [`surftex::synth::optimize`] — and gets a call after every step, where an application could
+//! update its own progress display or stop early.
 //!
 //! ```sh
 //! cargo run --release --example precompute_in_memory -- /work/shared/assets/meshes/suzanne.obj 128 6 suzanne.stp

@@ -1,16 +1,18 @@
 //! What every binary shares: turning a [`crate::Error`] into one line on stderr and the exit
 //! status (2 for bad input, 1 for internal errors), catching panics so none reaches the user as
-//! a backtrace, and printing the one JSON line on stdout.
+//! a backtrace, printing the outcome's one JSON line on stdout, and the terminal's side of a
+//! run's progress ([`Terminal`]). The convention the binaries follow is [`crate::stage`]'s.
 
 use crate::error::Result;
+use crate::stage::{Outcome, Progress};
 
 /// Run a binary's body. On error print `<binary>: <error>` on stderr and exit 2 (bad input) or
-/// 1 (internal). On success print the JSON value as one line on stdout.
-pub fn run(binary: &str, body: impl FnOnce() -> Result<serde_json::Value> + std::panic::UnwindSafe) -> ! {
+/// 1 (internal). On success print the outcome's JSON as one line on stdout.
+pub fn run<O: Outcome>(binary: &str, body: impl FnOnce() -> Result<O> + std::panic::UnwindSafe) -> ! {
     let outcome = std::panic::catch_unwind(body);
     match outcome {
-        Ok(Ok(json)) => {
-            println!("{json}");
+        Ok(Ok(o)) => {
+            println!("{}", o.json());
             std::process::exit(0)
         }
         Ok(Err(e)) => {
@@ -25,6 +27,54 @@ pub fn run(binary: &str, body: impl FnOnce() -> Result<serde_json::Value> + std:
                 .unwrap_or_else(|| "unknown panic".into());
             eprintln!("{binary}: internal error: {msg}");
             std::process::exit(1)
+        }
+    }
+}
+
+/// A run's progress on the terminal: notes on stderr, and with a bar template the main loop as
+/// an indicatif bar (which draws only when stderr is a terminal; notes are printed above it).
+pub struct Terminal {
+    template: Option<&'static str>,
+    bar: std::sync::OnceLock<indicatif::ProgressBar>,
+}
+
+impl Terminal {
+    /// Notes only.
+    pub fn notes() -> Terminal {
+        Terminal { template: None, bar: std::sync::OnceLock::new() }
+    }
+    /// Notes, and the loop as a bar drawn with this indicatif template.
+    pub fn bar(template: &'static str) -> Terminal {
+        Terminal { template: Some(template), bar: std::sync::OnceLock::new() }
+    }
+}
+
+impl Progress for Terminal {
+    fn note(&self, line: &str) {
+        match self.bar.get() {
+            Some(bar) => bar.suspend(|| eprintln!("{line}")),
+            None => eprintln!("{line}"),
+        }
+    }
+    fn start(&self, total: u64, position: u64) {
+        let Some(template) = self.template else { return };
+        let bar = self.bar.get_or_init(|| {
+            let bar = indicatif::ProgressBar::new(total);
+            bar.set_style(indicatif::ProgressStyle::with_template(template).unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()));
+            bar
+        });
+        bar.set_length(total);
+        bar.set_position(position);
+    }
+    fn step(&self, position: u64, message: &str) {
+        if let Some(bar) = self.bar.get() {
+            bar.set_position(position);
+            bar.set_message(message.to_string());
+        }
+    }
+    fn finish(&self) {
+        if let Some(bar) = self.bar.get() {
+            bar.finish_and_clear();
         }
     }
 }

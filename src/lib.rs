@@ -2,7 +2,7 @@
 //!
 //! One module per stage; stages talk only through files (see `docs/` and
 //! `../shared/design/ARCHITECTURE.md`). The binaries in `bin/` only parse arguments and call
-//! the `cli` functions here.
+//! the `cli` functions here, following [`stage`]'s convention.
 //!
 //! - [`mesh`]: the mesh model (welded positions, per-corner UVs, topology) and its loaders.
 //! - [`unwrap`]: UV unwrapping with xatlas and the unwrapped-mesh artifact.
@@ -34,6 +34,7 @@ pub mod render;
 pub mod inspect;
 pub mod measure;
 pub mod cli;
+pub mod stage;
 pub mod csr;
 pub mod sniff;
 pub mod text;

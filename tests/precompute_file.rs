@@ -5,7 +5,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use surftex::mesh::Mesh;
-use surftex::precompute::{cli, compute, file, shapes, Params, Precompute, TangentRule};
+use surftex::precompute::{compute, file, shapes, stage, Params, Precompute, TangentRule};
 
 fn params(res: u32, levels: usize) -> Params {
     Params { width: res, height: res, levels, tangents: TangentRule::Paper }
@@ -94,18 +94,18 @@ fn same_inputs_give_the_same_bytes_whatever_the_thread_count() {
 #[test]
 fn every_parameter_changes_the_key() {
     let base = Params { width: 64, height: 64, levels: 6, tangents: TangentRule::Paper };
-    let k = cli::key("u", &base);
+    let k = stage::key("u", &base);
     let others = [
-        cli::key("v", &base),
-        cli::key("u", &Params { width: 65, ..base.clone() }),
-        cli::key("u", &Params { height: 65, ..base.clone() }),
-        cli::key("u", &Params { levels: 5, ..base.clone() }),
-        cli::key("u", &Params { tangents: TangentRule::Vertex, ..base.clone() }),
+        stage::key("v", &base),
+        stage::key("u", &Params { width: 65, ..base.clone() }),
+        stage::key("u", &Params { height: 65, ..base.clone() }),
+        stage::key("u", &Params { levels: 5, ..base.clone() }),
+        stage::key("u", &Params { tangents: TangentRule::Vertex, ..base.clone() }),
     ];
     for o in &others {
         assert_ne!(&k, o);
     }
-    assert_eq!(k, cli::key("u", &base));
+    assert_eq!(k, stage::key("u", &base));
 }
 
 fn write_obj(path: &Path, m: &Mesh) {

@@ -12,7 +12,7 @@ use std::f64::consts::{PI, TAU};
 use surftex::mesh::Mesh;
 use surftex::precompute::field::VertexField;
 use surftex::precompute::trace::{Surface, SurfacePoint};
-use surftex::precompute::{self, cli, compute, file, frames, shapes, InspectOptions, Params, TangentRule};
+use surftex::precompute::{self, compute, file, frames, shapes, stage, InspectOptions, Params, TangentRule};
 
 fn icosphere(level: u32) -> Mesh {
     let t = (1.0 + 5f64.sqrt()) / 2.0;
@@ -182,7 +182,7 @@ fn flat_grid_smooth_field_is_constant_and_inspect_sees_it() {
         assert!(fr[0].dot(fr[2]).abs() < 1e-12);
     }
     let dir = tempfile::tempdir().unwrap();
-    let key = cli::key("test", &params);
+    let key = stage::key("test", &params);
     let path = file::write(&dir.path().join("t.stp"), &key, "test", &params, &c).unwrap();
     let png = dir.path().join("png");
     let j = precompute::inspect(&path, &InspectOptions { png: Some(png.clone()), ..Default::default() }).unwrap();
@@ -250,7 +250,7 @@ fn direction_rule_on_a_capsule_follows_y_except_at_the_caps_centres() {
     assert!(near_zero * 1000 < k, "{near_zero} of {k} normals near a zero");
     assert!(TangentRule::parse("direction:0,0,0").is_none());
     assert!(TangentRule::parse("direction:1,2").is_none());
-    assert_ne!(cli::key("u", &Params { width: 8, height: 8, levels: 1, tangents: rule }), cli::key("u", &Params { width: 8, height: 8, levels: 1, tangents: TangentRule::Direction([1.0, 0.0, 0.0]) }));
+    assert_ne!(stage::key("u", &Params { width: 8, height: 8, levels: 1, tangents: rule }), stage::key("u", &Params { width: 8, height: 8, levels: 1, tangents: TangentRule::Direction([1.0, 0.0, 0.0]) }));
 }
 
 /// In-plane change of the field between a clean and a noisy copy of a mesh (same faces): the
@@ -317,7 +317,7 @@ fn sphere_tables_report_two_singular_points_and_smooth_is_smoother() {
     for rule in [TangentRule::Paper, SMOOTH] {
         let params = Params { width: 128, height: 128, levels: 2, tangents: rule };
         let c = compute(&u.mesh, &params).unwrap();
-        let path = file::write(&dir.path().join(format!("{}.stp", rule.name())), &cli::key("s", &params), "s", &params, &c).unwrap();
+        let path = file::write(&dir.path().join(format!("{}.stp", rule.name())), &stage::key("s", &params), "s", &params, &c).unwrap();
         let j = precompute::inspect(&path, &InspectOptions::default()).unwrap();
         let s = &j["tangent_field"]["singularities"];
         eprintln!("{}: {}", rule.name(), j["tangent_field"]);

@@ -263,7 +263,6 @@ fn style_transfer_keeps_the_content_while_the_style_loss_falls() {
         let mut opts = surftex::synth::Options::new(tables.clone(), asset("styles/starry_night.jpg"), weights.clone(), dir.path().join(out));
         opts.steps = 30;
         opts.style_scale = 0.25;
-        opts.progress = false;
         opts.layers = surftex::engine::LayerSet::Named(content::STYLE_LAYERS.map(String::from).to_vec());
         opts.content = Some(surftex::synth::ContentOptions {
             source: Source::Layout(layout.clone()),
@@ -317,7 +316,6 @@ fn resume_fingerprint_includes_the_content() {
         let mut o = surftex::synth::Options::new(tables.clone(), asset("styles/pebbles.jpg"), weights.clone(), dir.path().join("out"));
         o.steps = steps;
         o.style_scale = 0.25;
-        o.progress = false;
         o.resume = true;
         o.layers = surftex::engine::LayerSet::Named(content::STYLE_LAYERS.map(String::from).to_vec());
         o.content = Some(surftex::synth::ContentOptions { source: Source::Layout(src.to_path_buf()), weight, layers: vec![content::CONTENT_LAYER.into()] });

@@ -13,7 +13,6 @@ fn teapot_128_pebbles_loss_drops_fifty_fold_in_200_steps() {
     let tables = precompute_file(&teapot(), 128, tmp.path());
     let mut o = Options::new(tables, asset("styles/pebbles.jpg"), w, tmp.path().join("out"));
     o.steps = 200;
-    o.progress = false;
     o.checkpoint_every = 0;
     let r = run(&o).unwrap();
     assert_eq!(r.losses.len(), 200);

@@ -1,114 +1,67 @@
-//! The `precompute` binary's body: resolve the input, key the entry, reuse or compute, write.
+//! The `precompute` binary's arguments, turned into [`super::stage::Options`].
 
-use super::{compute_with, file, input, texels::BorderRule, Params, Precompute, TangentRule, FORMAT_VERSION};
-use crate::cache::{self, Entry, KeyBuilder};
+use super::stage::{self, Outcome};
+use super::{texels::BorderRule, TangentRule};
 use crate::error::{Error, Result};
-use serde_json::json;
 use std::path::PathBuf;
-use std::time::Instant;
 
-/// Name of the tables file inside a precompute cache entry.
-pub const FILE_NAME: &str = "tables.stp";
-
-pub struct Request {
+/// `precompute UNWRAPPED [--resolution N] [--levels L] [--tangents RULE]
+/// [--tangent-curvature-weight W] [--cache-dir D]`.
+#[derive(clap::Parser, Debug, Clone)]
+#[command(
+    name = "precompute",
+    about = "Compute the surface-CNN tables (texels, frames, geodesic taps, pooling groups) of an unwrapped mesh"
+)]
+pub struct Args {
+    /// The `obj` path that `unwrap` printed, its cache entry directory, or its key.
     pub unwrapped: String,
+    /// Texture resolution (square), in texels.
+    #[arg(long, default_value_t = 1024)]
     pub resolution: u32,
+    /// Texel levels (VGG with 5 poolings needs 6).
+    #[arg(long, default_value_t = 6)]
     pub levels: usize,
+    /// Tangent frames: `paper` (the paper's fixed-vector rule), `vertex` (per-vertex smoothed),
+    /// `smooth` (the smoothest field, Knöppel et al. 2013) or `direction:X,Y,Z` (a world
+    /// direction projected into each tangent plane).
+    #[arg(long, default_value = "paper", value_parser = parse_rule)]
     pub tangents: TangentRule,
+    /// With `--tangents smooth`: pull the field towards the least-curvature principal
+    /// directions with this weight (0: the smoothest field; 1–10: noticeable; larger: follows
+    /// curvature wherever the surface is anisotropic).
+    #[arg(long)]
+    pub tangent_curvature_weight: Option<f64>,
+    /// Cache directory (default $SURFTEX_CACHE, else ./cache).
+    #[arg(long)]
     pub cache_dir: Option<PathBuf>,
-    /// Border-texel rule ([`BorderRule::Clamp`] only to measure the old rule; hidden option).
-    pub border_rule: BorderRule,
+    /// Internal: place border texels by the old clamped rule, without a gutter (format 2's
+    /// placement), for the seam benchmark's before/after.
+    #[arg(long, hide = true)]
+    pub old_border_rule: bool,
 }
 
-/// The cache key of a precompute entry: upstream key, every parameter, the format version.
-pub fn key(upstream: &str, params: &Params) -> String {
-    KeyBuilder::new("precompute", FORMAT_VERSION)
-        .str("upstream", upstream)
-        .u64("width", params.width as u64)
-        .u64("height", params.height as u64)
-        .u64("levels", params.levels as u64)
-        .str("tangents", &params.tangents.spec())
-        .finish()
+fn parse_rule(s: &str) -> std::result::Result<TangentRule, String> {
+    TangentRule::parse_spec(s)
 }
 
-/// The key of an entry computed under the old border rule (distinct from every default key).
-fn key_with(upstream: &str, params: &Params, rule: BorderRule) -> String {
-    match rule {
-        BorderRule::Continue => key(upstream, params),
-        BorderRule::Clamp => KeyBuilder::new("precompute", FORMAT_VERSION).str("base", &key(upstream, params)).str("border", "clamp").finish(),
+/// The stage's options from the arguments.
+pub fn options(a: Args) -> Result<stage::Options> {
+    let tangents = match (a.tangents, a.tangent_curvature_weight) {
+        (TangentRule::Smooth { .. }, Some(w)) => TangentRule::parse_spec(&format!("smooth:curvature={w}")),
+        (_, Some(_)) => Err("--tangent-curvature-weight needs --tangents smooth".to_string()),
+        (r, None) => Ok(r),
     }
+    .map_err(|m| Error::input("precompute", m))?;
+    Ok(stage::Options {
+        unwrapped: a.unwrapped,
+        resolution: a.resolution,
+        levels: a.levels,
+        tangents,
+        cache_dir: a.cache_dir,
+        border_rule: if a.old_border_rule { BorderRule::Clamp } else { BorderRule::Continue },
+    })
 }
 
-pub fn run(req: &Request) -> Result<serde_json::Value> {
-    let started = Instant::now();
-    let opt = |m: String| Error::input("precompute", m);
-    if req.resolution == 0 || req.resolution > 16384 {
-        return Err(opt(format!("--resolution {} is out of range (1..=16384)", req.resolution)));
-    }
-    if req.levels == 0 || req.levels > 16 {
-        return Err(opt(format!("--levels {} is out of range (1..=16)", req.levels)));
-    }
-    let root = cache::cache_root(req.cache_dir.as_deref());
-    crate::cli::require_utf8("--cache-dir", &root)?;
-    let inp = input::resolve(&req.unwrapped, &root)?;
-    let params = Params { width: req.resolution, height: req.resolution, levels: req.levels, tangents: req.tangents };
-    let key = key_with(&inp.upstream_key, &params, req.border_rule);
-    let entry = Entry::lock(&root, "precompute", &key)?;
-    let path = entry.path(FILE_NAME);
-    let mut reused = false;
-    let mut computed = None;
-    if entry.has_all(&[FILE_NAME]) {
-        match Precompute::open(&path) {
-            Ok(_) => reused = true,
-            Err(e) => eprintln!("precompute: {e}; recomputing"),
-        }
-    }
-    if reused {
-        eprintln!("precompute: reusing {} (same mesh and parameters)", path.display());
-    } else {
-        eprintln!(
-            "precompute: {} at {}x{}, {} levels, tangents {}",
-            inp.obj.display(),
-            params.width,
-            params.height,
-            params.levels,
-            params.tangents.spec()
-        );
-        let c = compute_with(&inp.mesh, &params, req.border_rule).map_err(|e| match e {
-            Error::Internal(m) => Error::input(&inp.obj, m),
-            e => e,
-        })?;
-        let t = Instant::now();
-        file::write(&path, &key, &inp.upstream_key, &params, &c)?;
-        let phases: Vec<String> = c.timings.iter().map(|(n, s)| format!("{n} {s:.2}")).collect();
-        eprintln!("precompute: phases (s): {}, write {:.2}", phases.join(", "), t.elapsed().as_secs_f64());
-        computed = Some(c);
-    }
-    let (groups, stats, texel_size) = match &computed {
-        Some(c) => (c.tables.levels.iter().map(|l| l.count).collect::<Vec<_>>(), c.stats.clone(), json!(c.texel_size)),
-        None => {
-            let p = Precompute::open(&path)?;
-            let g = p.tables().levels.iter().map(|l| l.count).collect();
-            (g, p.stats(), p.meta()["texel_size"].clone())
-        }
-    };
-    let seconds = started.elapsed().as_secs_f64();
-    if !reused {
-        eprintln!("precompute: {} texels, groups per level {:?}, {:.2} s -> {}", groups[0], groups, seconds, path.display());
-    }
-    Ok(json!({
-        "key": key,
-        "path": path.display().to_string(),
-        "reused": reused,
-        "upstream": inp.upstream_key,
-        "resolution": params.width,
-        "levels": params.levels,
-        "tangents": params.tangents.spec(),
-        "texels": groups[0],
-        "groups": groups,
-        "invalid_taps": stats.iter().map(|s| s.failed).collect::<Vec<_>>(),
-        "overshoot_corrections": stats.iter().map(|s| s.corrected).collect::<Vec<_>>(),
-        "texel_size": texel_size,
-        "seconds": seconds,
-    }))
+pub fn main(args: Args) -> Result<Outcome> {
+    stage::run(&options(args)?, &crate::cli::Terminal::notes())
 }

@@ -26,6 +26,7 @@ pub mod input;
 pub mod invariants;
 pub mod pooling;
 pub mod shapes;
+pub mod stage;
 pub mod taps;
 pub mod texels;
 pub mod trace;

@@ -1,11 +1,9 @@
-//! The `render` binary's body: resolve the input (synth output directory, GLB/glTF, OBJ +
-//! texture), render, write the PNGs atomically, return the JSON summary.
+//! The `render` binary's arguments, turned into a [`super::stage::Request`].
 
-use super::{scene, sheet, Gpu, Lighting, Options, Prepared, Scene};
+use super::stage::{self, Outcome};
+use super::{Lighting, Options};
 use crate::error::{Error, Result};
-use image::{RgbImage, RgbaImage};
-use serde_json::json;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// `render INPUT [options]`.
 #[derive(clap::Parser, Debug, Clone)]
@@ -66,85 +64,9 @@ pub fn parse_background(s: &str) -> Result<[u8; 3]> {
     Ok([byte(0)?, byte(2)?, byte(4)?])
 }
 
-/// The mesh of an input, with the texture that comes with it (embedded or the synth
-/// directory's `texture.png`).
-pub fn load_input(path: &Path) -> Result<Scene> {
-    if path.is_dir() {
-        let glb = path.join("mesh.glb");
-        if !glb.is_file() {
-            return Err(Error::input(path, "not a synth output directory (no mesh.glb in it)"));
-        }
-        let mut s = scene::load_gltf(&glb)?;
-        let png = path.join("texture.png");
-        if s.texture.is_none() && png.is_file() {
-            s.texture = Some(load_image(&png)?);
-        }
-        return Ok(s);
-    }
-    if !path.exists() {
-        return Err(Error::input(path, "no such file or directory"));
-    }
-    match extension(path).as_str() {
-        "glb" | "gltf" => scene::load_gltf(path),
-        "obj" => scene::load_obj(path),
-        _ => Err(Error::input(path, "unknown mesh format (expected .glb, .gltf, .obj or a synth output directory)")),
-    }
-}
-
-/// A texture argument: an image file, a synth output directory, or a GLB/glTF's embedded one.
-pub fn load_texture(path: &Path) -> Result<RgbaImage> {
-    if path.is_dir() {
-        let png = path.join("texture.png");
-        if png.is_file() {
-            return load_image(&png);
-        }
-        let glb = path.join("mesh.glb");
-        if glb.is_file() {
-            return load_texture(&glb);
-        }
-        return Err(Error::input(path, "directory has neither texture.png nor mesh.glb"));
-    }
-    match extension(path).as_str() {
-        "glb" | "gltf" => scene::load_gltf(path)?
-            .texture
-            .ok_or_else(|| Error::input(path, "has no base-colour texture")),
-        _ => load_image(path),
-    }
-}
-
-fn extension(path: &Path) -> String {
-    path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default()
-}
-
-pub fn load_image(path: &Path) -> Result<RgbaImage> {
-    let img = image::ImageReader::open(path)
-        .map_err(|e| Error::io(path, e))?
-        .with_guessed_format()
-        .map_err(|e| Error::io(path, e))?
-        .decode()
-        .map_err(|e| Error::input(path, format!("cannot decode image: {e}")))?;
-    Ok(img.to_rgba8())
-}
-
-fn default_out(input: &Path) -> PathBuf {
-    if input.is_dir() {
-        input.join("views")
-    } else {
-        let stem = input.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "render".into());
-        PathBuf::from(format!("{stem}-views"))
-    }
-}
-
-/// Encode a PNG and write it atomically.
-pub fn write_png(path: &Path, img: &RgbImage) -> Result<PathBuf> {
-    let mut bytes = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
-        .map_err(|e| Error::Internal(format!("PNG encoding failed: {e}")))?;
-    crate::atomic::write_bytes(path, &bytes)
-}
-
-pub fn main(args: Args) -> Result<serde_json::Value> {
-    let opts = Options {
+/// The stage's request from the arguments.
+pub fn request(args: Args) -> Result<stage::Request> {
+    let options = Options {
         views: args.views,
         size: args.size,
         elevation_deg: args.elevation,
@@ -152,76 +74,9 @@ pub fn main(args: Args) -> Result<serde_json::Value> {
         background: parse_background(&args.background)?,
         supersample: args.supersample,
     };
-    super::check_options(&opts)?;
-    let input = match (&args.input, args.compare.first()) {
-        (Some(i), _) => i.clone(),
-        (None, Some(first)) => first.clone(),
-        (None, None) => return Err(Error::input("render", "no INPUT mesh given")),
-    };
-    let scene = load_input(&input)?;
-    let mut textures: Vec<(String, RgbaImage)> = Vec::new();
-    for t in &args.compare {
-        textures.push((t.display().to_string(), load_texture(t)?));
-    }
-    let own = match &args.texture {
-        Some(t) => Some(load_texture(t)?),
-        None => scene.texture.clone(),
-    };
-    if args.compare.is_empty() {
-        if own.is_none() && extension(&input) == "obj" {
-            return Err(Error::input(&input, "an OBJ carries no texture; pass --texture IMAGE"));
-        }
-    }
-    let needs_uvs = if args.compare.is_empty() { own.is_some() } else { true };
-    if needs_uvs && !scene.has_uvs {
-        return Err(Error::input(&input, "mesh has no texture coordinates (UVs); unwrap it first"));
-    }
-    let out = args.out.clone().unwrap_or_else(|| default_out(&input));
-    crate::cli::require_utf8("--out", &out)?;
-    std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
+    Ok(stage::Request { input: args.input, texture: args.texture, compare: args.compare, out: args.out, options })
+}
 
-    let gpu = Gpu::new()?;
-    eprintln!("render: {} triangles on {}", scene.indices.len() / 3, gpu.describe());
-    let t0 = std::time::Instant::now();
-    let prepared = Prepared::new(&gpu, &scene, &opts);
-    // Render everything first, then write: `render_seconds` is the drawing alone.
-    let rows: Vec<(String, Vec<RgbImage>)> = if args.compare.is_empty() {
-        vec![(String::new(), prepared.render(own.as_ref(), &opts)?)]
-    } else {
-        let mut rows = Vec::new();
-        for (label, tex) in &textures {
-            rows.push((label.clone(), prepared.render(Some(tex), &opts)?));
-        }
-        rows
-    };
-    let render_seconds = t0.elapsed().as_secs_f64();
-    eprintln!("render: {} views in {render_seconds:.3} s", rows.iter().map(|r| r.1.len()).sum::<usize>());
-    let (view_paths, sheet_img) = if args.compare.is_empty() {
-        let views = &rows[0].1;
-        let mut paths = Vec::new();
-        for (i, v) in views.iter().enumerate() {
-            paths.push(write_png(&out.join(format!("view_{i:02}.png")), v)?);
-        }
-        (json!(paths), sheet::grid(views, opts.background))
-    } else {
-        let mut paths = Vec::new();
-        for (r, (_, views)) in rows.iter().enumerate() {
-            let mut row_paths = Vec::new();
-            for (i, v) in views.iter().enumerate() {
-                row_paths.push(write_png(&out.join(format!("row_{r:02}_view_{i:02}.png")), v)?);
-            }
-            paths.push(row_paths);
-        }
-        (json!(paths), sheet::compare(&rows, opts.background))
-    };
-    let sheet_path = write_png(&out.join("sheet.png"), &sheet_img)?;
-    Ok(json!({
-        "views": view_paths,
-        "sheet": sheet_path,
-        "size": opts.size,
-        "lighting": opts.lighting,
-        "triangles": scene.indices.len() / 3,
-        "adapter": gpu.describe(),
-        "render_seconds": render_seconds,
-    }))
+pub fn main(args: Args) -> Result<Outcome> {
+    stage::run(&request(args)?, &crate::cli::Terminal::notes())
 }

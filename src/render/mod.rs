@@ -16,6 +16,7 @@ pub mod gpu;
 pub mod mips;
 pub mod scene;
 pub mod sheet;
+pub mod stage;
 
 use crate::error::{Error, Result};
 use image::{RgbImage, RgbaImage};

@@ -1,6 +1,6 @@
-//! The `synth` binary's arguments and body.
+//! The `synth` binary's arguments, turned into [`super::Options`].
 
-use super::{run, Options};
+use super::{run_with, Options};
 use crate::engine::LayerSet;
 use crate::error::{Error, Result};
 use std::path::PathBuf;
@@ -97,7 +97,10 @@ pub struct Args {
     pub engine: super::engine_choice::EngineChoice,
 }
 
-pub fn main(args: Args) -> Result<serde_json::Value> {
+/// The progress bar's template.
+const BAR: &str = "synth {bar:32} {pos}/{len} [{elapsed_precise} < {eta_precise}] {msg}";
+
+pub fn main(args: Args) -> Result<super::Outcome> {
     if let Some(t) = args.threads {
         if t == 0 {
             return Err(Error::input("--threads", "must be at least 1"));
@@ -157,12 +160,15 @@ pub fn main(args: Args) -> Result<serde_json::Value> {
     opts.exr = args.exr;
     opts.resume = args.resume;
     opts.checkpoint_every = args.checkpoint_every;
-    opts.progress = !args.quiet;
     opts.content = args.content.as_deref().map(|s| super::ContentOptions {
         source: crate::content::Source::parse(s, crate::ao::AoOptions { rays: args.ao_rays, ..Default::default() }),
         weight: args.content_weight,
         layers: args.content_layers.split(',').map(|x| x.trim().to_string()).filter(|x| !x.is_empty()).collect(),
     });
     opts.engine = args.engine;
-    Ok(run(&opts)?.json())
+    if args.quiet {
+        run_with(&opts, &crate::stage::Silent)
+    } else {
+        run_with(&opts, &crate::cli::Terminal::bar(BAR))
+    }
 }

@@ -59,8 +59,6 @@ pub struct Options {
     pub resume: bool,
     /// Write a checkpoint every this many steps (and at the end); 0: only at the end.
     pub checkpoint_every: usize,
-    /// Show a progress bar on stderr.
-    pub progress: bool,
     /// Coarse-to-fine: resolutions and steps per scale (the last = the tables' own resolution);
     /// `None`: one scale of `steps` steps.
     pub plan: Option<pyramid::Plan>,
@@ -105,7 +103,6 @@ impl Options {
             exr: false,
             resume: false,
             checkpoint_every: 50,
-            progress: true,
             plan: None,
             style_texel_size: None,
             cache_dir: None,
@@ -171,6 +168,12 @@ impl Outcome {
             "adapter": self.adapter,
             "gpu_memory_mb": self.gpu_memory_mb,
         })
+    }
+}
+
+impl crate::stage::Outcome for Outcome {
+    fn json(&self) -> serde_json::Value {
+        Outcome::json(self)
     }
 }
 
@@ -303,9 +306,15 @@ fn style_factor(opts: &Options, pre: &Precompute, resolution: u32, finest: u32) 
     }
 }
 
-/// A `synth` run: inputs checked first (nothing is written on bad input), then the loop over
-/// the scales (one unless `plan` says more), then every output written atomically.
+/// A `synth` run, silently ([`run_with`]).
 pub fn run(opts: &Options) -> Result<Outcome> {
+    run_with(opts, &crate::stage::Silent)
+}
+
+/// A `synth` run: inputs checked first (nothing is written on bad input), then the loop over
+/// the scales (one unless `plan` says more), then every output written atomically. The loop's
+/// steps (position, loss) and status lines (engine, scale changes) go to `progress`.
+pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result<Outcome> {
     let start = Instant::now();
     crate::cli::require_utf8("--out", &opts.out)?;
     let pre = Precompute::open(&opts.precompute)?;
@@ -419,12 +428,7 @@ pub fn run(opts: &Options) -> Result<Outcome> {
     // One bar over every scale.
     let first_step = state.step;
     let first_scale = state.scale;
-    let bar = if opts.progress { indicatif::ProgressBar::new(total as u64) } else { indicatif::ProgressBar::hidden() };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("synth {bar:32} {pos}/{len} [{elapsed_precise} < {eta_precise}] {msg}")
-            .map_err(|e| Error::Internal(e.to_string()))?,
-    );
-    bar.set_position(first_step as u64);
+    progress.start(total as u64, first_step as u64);
     let loop_start = Instant::now();
     let every = opts.checkpoint_every;
     let mut engine;
@@ -437,12 +441,12 @@ pub fn run(opts: &Options) -> Result<Outcome> {
             Some(g) => engine_choice::Built::Gpu(g),
             None => engine_choice::Built::Cpu(CpuEngine::new(&net, Domain::Surface(tables_k.clone()))?),
         };
-        if k == first_scale && opts.progress {
+        if k == first_scale {
             let on = match &engine {
                 engine_choice::Built::Gpu(g) => format!(" on {}", g.adapter_name()),
                 engine_choice::Built::Cpu(_) => String::new(),
             };
-            bar.suspend(|| eprintln!("synth: engine {}{on}", engine.name()));
+            progress.note(&format!("synth: engine {}{on}", engine.name()));
         }
         // Content features of the (single-scale) content texels on this engine.
         content_targets = match &content {
@@ -455,9 +459,8 @@ pub fn run(opts: &Options) -> Result<Outcome> {
         };
         let res = plan.resolutions[k];
         let each = |s: &Checkpoint| {
-            bar.set_position(s.step as u64);
             let scale = if plan.len() > 1 { format!("{res}² ") } else { String::new() };
-            bar.set_message(format!("{scale}loss {:.4e}", s.losses.last().copied().unwrap_or(f64::NAN)));
+            progress.step(s.step as u64, &format!("{scale}loss {:.4e}", s.losses.last().copied().unwrap_or(f64::NAN)));
             if every > 0 && s.step % every == 0 && s.step < total {
                 atomic::write_bytes(&ckpt_path, &s.to_bytes()?)?;
             }
@@ -494,24 +497,20 @@ pub fn run(opts: &Options) -> Result<Outcome> {
             &neighbours,
             &fallback,
         );
-        if opts.progress {
-            bar.suspend(|| {
-                eprintln!(
-                    "synth: {res}² -> {}² at step {}: {} texels interpolated, {} from surface neighbours, {} fresh",
-                    plan.resolutions[k + 1],
-                    state.step,
-                    st.interpolated,
-                    st.filled,
-                    st.unreached
-                )
-            });
-        }
+        progress.note(&format!(
+            "synth: {res}² -> {}² at step {}: {} texels interpolated, {} from surface neighbours, {} fresh",
+            plan.resolutions[k + 1],
+            state.step,
+            st.interpolated,
+            st.filled,
+            st.unreached
+        ));
         state.adam = Adam::new(texels.len());
         state.texels = texels;
         state.scale = k + 1;
     }
     let loop_seconds = loop_start.elapsed().as_secs_f64();
-    bar.finish_and_clear();
+    progress.finish();
     let steps_run = state.step - first_step;
     let tables = pre.tables();
 

@@ -17,7 +17,7 @@
 use super::transfer::Layout;
 use crate::cache::{self, Entry};
 use crate::error::{Error, Result};
-use crate::precompute::{self, cli::FILE_NAME, Params, Precompute};
+use crate::precompute::{self, stage::FILE_NAME, Params, Precompute};
 use std::path::{Path, PathBuf};
 
 /// The `--pyramid` preset: quarter, half and full resolution with these steps. Per texel a
@@ -158,7 +158,7 @@ pub fn tables_at(pre: &Precompute, resolution: u32, cache_root: &Path) -> Result
     let own = params_of(pre);
     // The file must be one precompute keyed: then the same rule gives the other resolutions'
     // entries. A file keyed otherwise (written by hand, an older layout) cannot be matched.
-    if precompute::cli::key(&h.upstream, &own) != h.key {
+    if precompute::stage::key(&h.upstream, &own) != h.key {
         return Err(Error::input(
             pre.path(),
             "its cache key is not precompute's for its own parameters, so the coarser tables of the same mesh cannot be found (make it with `precompute`)",
@@ -168,7 +168,7 @@ pub fn tables_at(pre: &Precompute, resolution: u32, cache_root: &Path) -> Result
         return Err(Error::input(pre.path(), format!("--scales needs square tables, these are {}x{}", h.width, h.height)));
     }
     let params = Params { width: resolution, height: resolution, ..own };
-    let key = precompute::cli::key(&h.upstream, &params);
+    let key = precompute::stage::key(&h.upstream, &params);
     let entry = Entry::lock(cache_root, "precompute", &key)?;
     let path = entry.path(FILE_NAME);
     if entry.has_all(&[FILE_NAME]) {

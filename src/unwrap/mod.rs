@@ -15,6 +15,7 @@
 //! Downstream stages find an entry with [`resolve`]. See `docs/unwrap.md`.
 
 pub mod atlas;
+pub mod cli;
 pub mod entry;
 mod ffi;
 pub mod guard;
@@ -262,8 +263,13 @@ pub fn build_report(key: &str, input: &Path, load: &LoadReport, u: &Unwrapped, o
     }
 }
 
-/// Run the stage: load, unwrap, write (or reuse) the cache entry under `cache_root`.
+/// Run the stage: load, unwrap, write (or reuse) the cache entry under `cache_root`, silently.
 pub fn run(input: &Path, options: &UnwrapOptions, cache_root: &Path) -> Result<Outcome> {
+    run_with(input, options, cache_root, &crate::stage::Silent)
+}
+
+/// [`run`], telling `progress` what it finds on the way (a damaged entry, loader notes).
+pub fn run_with(input: &Path, options: &UnwrapOptions, cache_root: &Path, progress: &dyn crate::stage::Progress) -> Result<Outcome> {
     let t_start = Instant::now();
     options.validate()?;
     crate::cli::require_utf8("--cache-dir", cache_root)?;
@@ -274,7 +280,7 @@ pub fn run(input: &Path, options: &UnwrapOptions, cache_root: &Path) -> Result<O
     let input_hash = cache::hash_file(input).map_err(|e| Error::input(input, format!("cannot read mesh: {e}")))?;
     let key = key_from_hash(&input_hash, format_label(input), options);
     let lock = cache::Entry::lock(cache_root, STAGE, &key)?;
-    let result = produce(input, options, &key, input_hash, &lock, t_start);
+    let result = produce(input, options, &key, input_hash, &lock, t_start, progress);
     if result.is_err() {
         // Leave no empty entry directory behind for an input that failed (remove_dir only
         // removes an empty one).
@@ -290,6 +296,7 @@ fn produce(
     input_hash: String,
     lock: &cache::Entry,
     t_start: Instant,
+    progress: &dyn crate::stage::Progress,
 ) -> Result<Outcome> {
     let key = key.to_string();
     if lock.has_all(&ENTRY_FILES) {
@@ -301,7 +308,7 @@ fn produce(
             // An entry that fails to read back or verify is rebuilt below (its files are
             // overwritten, entry.json last).
             Err(e) => {
-                eprintln!("unwrap: {e}; recomputing the entry");
+                progress.note(&format!("unwrap: {e}; recomputing the entry"));
                 let _ = std::fs::remove_file(lock.path("entry.json"));
             }
         }
@@ -310,7 +317,7 @@ fn produce(
     let (mesh, load) = mesh::load_with_report(input)?;
     let t_load = t.elapsed().as_secs_f64();
     for note in &load.notes {
-        eprintln!("unwrap: {}: {note}", input.display());
+        progress.note(&format!("unwrap: {}: {note}", input.display()));
     }
     guard::check_scale(&mesh, input)?;
     let u = unwrap_mesh(&mesh, options).map_err(|e| guard::name_input(e, input))?;
@@ -363,19 +370,22 @@ fn writable(e: Error) -> Error {
 }
 
 /// The stdout JSON line of a run.
-pub fn stdout_json(o: &Outcome) -> serde_json::Value {
-    serde_json::json!({
-        "key": o.entry.key,
-        "dir": o.entry.dir,
-        "obj": o.entry.obj,
-        "glb": o.entry.glb,
-        "report": o.entry.report,
-        "reused": o.reused,
-        "charts": o.report.charts,
-        "utilization": o.report.utilization,
-        "uv_source": o.report.uv_source,
-        "vertices": o.entry.info.vertices,
-        "faces": o.entry.info.faces,
-        "seconds": o.timings,
-    })
+impl crate::stage::Outcome for Outcome {
+    fn json(&self) -> serde_json::Value {
+        let o = self;
+        serde_json::json!({
+            "key": o.entry.key,
+            "dir": o.entry.dir,
+            "obj": o.entry.obj,
+            "glb": o.entry.glb,
+            "report": o.entry.report,
+            "reused": o.reused,
+            "charts": o.report.charts,
+            "utilization": o.report.utilization,
+            "uv_source": o.report.uv_source,
+            "vertices": o.entry.info.vertices,
+            "faces": o.entry.info.faces,
+            "seconds": o.timings,
+        })
+    }
 }

@@ -2,6 +2,8 @@
 //! that owns the format: precompute files (by magic), weights (safetensors), or imports weights
 //! from another format with `--import-to`.
 
+pub mod cli;
+
 use crate::error::{Error, Result};
 use crate::precompute::{self, InspectOptions};
 use crate::weights::{self, Arch, ImportOptions, Preprocessing};
