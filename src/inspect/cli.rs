@@ -78,5 +78,5 @@ pub fn request(a: Args) -> Request {
 }
 
 pub fn main(args: Args) -> Result<serde_json::Value> {
-    run(&request(args))
+    run(&request(args), &crate::cli::Terminal::notes())
 }

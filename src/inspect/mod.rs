@@ -32,7 +32,8 @@ pub struct Request {
     pub dots: Option<PathBuf>,
 }
 
-pub fn run(req: &Request) -> Result<serde_json::Value> {
+/// What `inspect` finds (the JSON line); the summary in words goes to `progress`.
+pub fn run(req: &Request, progress: &dyn crate::stage::Progress) -> Result<serde_json::Value> {
     if let Some(dst) = &req.import_to {
         let opts = ImportOptions {
             arch: req.arch,
@@ -52,9 +53,10 @@ pub fn run(req: &Request) -> Result<serde_json::Value> {
     }
     match sniff::file(&req.file)? {
         Magic::Glb => textured(req),
-        Magic::Precompute => precompute::inspect(
+        Magic::Precompute => precompute::inspect_with(
             &req.file,
             &InspectOptions { verify: req.verify, export: req.export.clone(), png: req.png.clone() },
+            progress,
         ),
         Magic::Safetensors => weights::describe(&req.file),
         _ => Err(Error::input(

@@ -20,15 +20,20 @@ pub struct InspectOptions {
     pub png: Option<PathBuf>,
 }
 
-/// `inspect` on a precompute file: the summary (JSON) and the requested extras.
+/// `inspect` on a precompute file: the summary (JSON) and the requested extras, silently.
 pub fn inspect(path: &Path, opts: &InspectOptions) -> Result<serde_json::Value> {
+    inspect_with(path, opts, &crate::stage::Silent)
+}
+
+/// [`inspect`], with the summary in words (and what was verified) told to `progress`.
+pub fn inspect_with(path: &Path, opts: &InspectOptions, progress: &dyn crate::stage::Progress) -> Result<serde_json::Value> {
     // The summary only maps the file; anything that indexes through the tables checks it all.
     let full = opts.verify || opts.export.is_some() || opts.png.is_some();
     let p = if full { Precompute::open(path)? } else { Precompute::open_unverified(path)? };
-    let mut out = summary(&p)?;
+    let mut out = summary(&p, progress)?;
     if opts.verify {
         out["verified"] = json!(true);
-        eprintln!("{}: payload hash and tables verified", path.display());
+        progress.note(&format!("{}: payload hash and tables verified", path.display()));
     }
     if let Some(dir) = &opts.export {
         let files = export(&p, dir)?;
@@ -41,7 +46,7 @@ pub fn inspect(path: &Path, opts: &InspectOptions) -> Result<serde_json::Value> 
     Ok(out)
 }
 
-fn summary(p: &Precompute) -> Result<serde_json::Value> {
+fn summary(p: &Precompute, progress: &dyn crate::stage::Progress) -> Result<serde_json::Value> {
     let h = p.header();
     let t = p.tables();
     let stats = p.stats();
@@ -50,20 +55,20 @@ fn summary(p: &Precompute) -> Result<serde_json::Value> {
     let meta = p.meta();
     let mut levels = Vec::new();
     let spec = meta["tangents"].as_str().map(str::to_string).unwrap_or_else(|| h.tangents.spec());
-    eprintln!("precompute {} ({}x{}, {} levels, tangents {})", h.key, h.width, h.height, h.levels, spec);
-    eprintln!("  texels {n0} ({used_pct:.1}% of the UV square), texel size {}", meta["texel_size"][0]);
+    progress.note(&format!("precompute {} ({}x{}, {} levels, tangents {})", h.key, h.width, h.height, h.levels, spec));
+    progress.note(&format!("  texels {n0} ({used_pct:.1}% of the UV square), texel size {}", meta["texel_size"][0]));
     for (l, lv) in t.levels.iter().enumerate() {
         let st = stats.get(l).copied().unwrap_or_default();
         let hist = if l > 0 { size_histogram(t.poolings[l - 1].offsets) } else { vec![(1, n0 as u64)] };
         let hist_json: Vec<_> = hist.iter().map(|&(lo, c)| json!({ "size_from": lo, "groups": c })).collect();
         let pct = |x: u64| if st.taps > 0 { 100.0 * x as f64 / st.taps as f64 } else { 0.0 };
-        eprintln!(
+        progress.note(&format!(
             "  level {l}: {} items, invalid taps {} ({:.2}%: {} mirrored, {} centre), overshoot corrections {} ({:.2}%), graph edges {}",
             lv.count, st.failed, pct(st.failed), st.mirrored, st.centred, st.corrected, pct(st.corrected), st.graph_edges
-        );
+        ));
         if l > 0 {
             let hs: Vec<String> = hist.iter().map(|(lo, c)| format!("{lo}+:{c}")).collect();
-            eprintln!("    group sizes (texels of level {}): {}", l - 1, hs.join(" "));
+            progress.note(&format!("    group sizes (texels of level {}): {}", l - 1, hs.join(" ")));
         }
         levels.push(json!({
             "level": l,
@@ -87,17 +92,17 @@ fn summary(p: &Precompute) -> Result<serde_json::Value> {
     let mut big: Vec<_> = p.section_infos().iter().collect();
     big.sort_by(|a, b| b.nbytes.cmp(&a.nbytes));
     let bigs: Vec<String> = big.iter().take(6).map(|s| format!("{} {:.1} MB", s.name, s.nbytes as f64 / 1e6)).collect();
-    eprintln!("  {} sections, {:.1} MB; largest: {}", sections.len(), total as f64 / 1e6, bigs.join(", "));
+    progress.note(&format!("  {} sections, {:.1} MB; largest: {}", sections.len(), total as f64 / 1e6, bigs.join(", ")));
     let rough = measure::roughness(p)?;
     let sing = measure::singularities(p)?;
     let rs: Vec<String> = rough.iter().map(|r| format!("{r:.2}")).collect();
-    eprintln!("  tangent field: roughness per level (deg) {}", rs.join(" "));
-    eprintln!(
+    progress.note(&format!("  tangent field: roughness per level (deg) {}", rs.join(" ")));
+    progress.note(&format!(
         "  tangent field: {} singular points (index sum {}): {}",
         sing.len(),
         sing.iter().map(|s| s.index as i64).sum::<i64>(),
         sing.iter().take(8).map(|s| format!("{:+} at texel ({}, {})", s.index, s.pixel[0], s.pixel[1])).collect::<Vec<_>>().join(", ")
-    );
+    ));
     Ok(json!({
         "kind": "precompute",
         "path": p.path().display().to_string(),

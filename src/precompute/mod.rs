@@ -40,7 +40,7 @@ use rayon::prelude::*;
 use trace::{Surface, SurfacePoint};
 
 pub use file::{Precompute, FORMAT_VERSION, MAGIC};
-pub use inspect::{inspect, InspectOptions};
+pub use inspect::{inspect, inspect_with, InspectOptions};
 
 /// How tangent frames are chosen.
 #[derive(Clone, Copy, Debug, PartialEq)]
