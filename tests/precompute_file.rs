@@ -197,4 +197,16 @@ fn binary_writes_one_cache_entry_reuses_it_and_inspect_reads_it() {
     let (code, _, err) = run(env!("CARGO_BIN_EXE_inspect"), &[corrupt.to_str().unwrap()]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("corrupt.stp"), "{err}");
+    // A non-zero byte in the gap before the payload, which neither hash covers: refused by
+    // the summary too (issue 15 item 9), one line naming the file and the byte.
+    let f = Precompute::open(&path).unwrap();
+    let table_end = f.header().header_bytes as usize;
+    assert!(table_end % 64 != 0, "51 sections leave a gap before the payload");
+    let mut b = std::fs::read(&path).unwrap();
+    b[table_end + 1] = 7;
+    std::fs::write(&corrupt, b).unwrap();
+    let (code, out, err) = run(env!("CARGO_BIN_EXE_inspect"), &[corrupt.to_str().unwrap()]);
+    assert_eq!((code, out.as_str()), (2, ""), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("corrupt.stp") && err.contains(&format!("non-zero byte at {} in the gap", table_end + 1)), "{err}");
 }

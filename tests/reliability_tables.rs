@@ -94,6 +94,73 @@ fn consistent_hashes_with_broken_content_are_refused_naming_the_invariant() {
     assert!(n0 > 10);
 }
 
+/// The framing bytes no invariant of the tables covers: reserved fields, unused shape
+/// dimensions, name padding, the zero gaps and section overlaps (issue 15 item 9). Each edit
+/// touches one field of a good file and is resealed (both hashes recomputed), so only the
+/// framing check can refuse it; the gap before the payload, which neither hash covers, is
+/// refused without resealing too.
+#[test]
+fn framing_bytes_outside_every_hash_or_resealed_are_checked() {
+    let tmp = tempfile::tempdir().unwrap();
+    // Two levels: 33 sections, so the section table ends 32 bytes before a multiple of 64
+    // and the gap before the payload is not empty.
+    let p = Params { width: 32, height: 32, levels: 2, tangents: TangentRule::Paper };
+    let c = compute(&shapes::cube(2), &p).unwrap();
+    let path = tmp.path().join("good.stp");
+    file::write(&path, &"ab".repeat(32), &"cd".repeat(32), &p, &c).unwrap();
+    let good = std::fs::read(&path).unwrap();
+    let f = Precompute::open(&path).unwrap();
+    let h = f.header();
+    let table_end = h.header_bytes as usize;
+    assert!(table_end % 64 != 0, "the gap before the payload must not be empty for this test");
+    let entry_of = |name: &str| 256 + 96 * f.section_infos().iter().position(|s| s.name == name).unwrap();
+    let (meta_entry, stats_entry) = (entry_of("meta"), entry_of("stats"));
+    let meta = f.info("meta").unwrap().clone();
+    let stats = f.info("stats").unwrap().clone();
+    assert_eq!(meta.shape.len(), 1);
+    assert!(meta.nbytes % 64 != 0, "meta must be followed by padding for this test");
+
+    let u64_at = |b: &mut Vec<u8>, at: usize, v: u64| b[at..at + 8].copy_from_slice(&v.to_le_bytes());
+    type Edit = Box<dyn Fn(&mut Vec<u8>)>;
+    let cases: Vec<(&str, Edit, &str)> = vec![
+        ("header reserved u32", Box::new(|b: &mut Vec<u8>| b[36] = 1), "header reserved field"),
+        ("header reserved tail", Box::new(|b: &mut Vec<u8>| b[255] = 1), "header reserved field"),
+        ("entry reserved", Box::new(move |b: &mut Vec<u8>| b[stats_entry + 88] = 1), "section stats: reserved field"),
+        ("unused shape dimension", Box::new(move |b: &mut Vec<u8>| u64_at(b, meta_entry + 48 + 8, 1)), "section meta: unused shape dimension"),
+        ("name padding", Box::new(move |b: &mut Vec<u8>| b[meta_entry + 39] = b'x'), "name not NUL-padded"),
+        ("key padding", Box::new(|b: &mut Vec<u8>| {
+            b[48 + 10..48 + 64].fill(0);
+            b[48 + 63] = b'a';
+        }), "key: not NUL-padded"),
+        ("gap before the payload", Box::new(move |b: &mut Vec<u8>| b[table_end + 5] = 1), "gap between the section table and the payload"),
+        ("padding between sections", Box::new(move |b: &mut Vec<u8>| b[(meta.offset + meta.nbytes) as usize] = 1), "padding between sections"),
+        ("file extended by zeros", Box::new(|b: &mut Vec<u8>| {
+            let n = b.len() + 64;
+            b.resize(n, 0);
+            b[40..48].copy_from_slice(&(n as u64).to_le_bytes());
+        }), "padded end of the last section"),
+        ("sections overlap", Box::new(move |b: &mut Vec<u8>| u64_at(b, stats_entry + 72, meta.offset)), "overlap"),
+    ];
+    for (what, edit, words) in cases {
+        let mut b = good.clone();
+        edit(&mut b);
+        assert_ne!(b, good, "{what}: no edit");
+        let e = open_resealed(tmp.path(), b).unwrap_or_else(|| panic!("{what}: accepted"));
+        assert!(e.contains("edited.stp") && e.contains("corrupt precompute file"), "{what}: {e}");
+        assert!(e.contains(words), "{what}: expected {words:?} in {e}");
+    }
+    // Neither hash covers the gap: without resealing, it is still refused, and by the
+    // framing check (the hashes still match).
+    let mut b = good.clone();
+    b[table_end] = 0xFF;
+    let bad = tmp.path().join("gap.stp");
+    std::fs::write(&bad, &b).unwrap();
+    let e = Precompute::open(&bad).err().expect("a non-zero gap byte was accepted");
+    assert_eq!(e.exit_code(), 2);
+    assert!(e.to_string().contains(&format!("non-zero byte at {table_end} in the gap")), "{e}");
+    assert!(stats.offset > meta.offset);
+}
+
 /// Deterministic xorshift: the mutation loop's inputs are the same on every run.
 struct Rng(u64);
 impl Rng {
