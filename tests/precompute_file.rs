@@ -108,6 +108,37 @@ fn every_parameter_changes_the_key() {
     assert_eq!(k, cli::key("u", &base));
 }
 
+/// The key's encoding as `docs/precompute-format.md` states it (issue 15 item 9), rebuilt with
+/// the BLAKE3 crate alone: a reader can recompute a key without surftex's `KeyBuilder`.
+#[test]
+fn the_key_is_recomputable_from_the_documented_encoding() {
+    fn key(fields: &[(&str, &[u8])]) -> String {
+        let mut h = blake3::Hasher::new();
+        for (label, value) in fields {
+            h.update(&(label.len() as u64).to_le_bytes());
+            h.update(label.as_bytes());
+            h.update(&(value.len() as u64).to_le_bytes());
+            h.update(value);
+        }
+        h.finalize().to_hex().to_string()
+    }
+    let up = "cd".repeat(32);
+    let u64le = |v: u64| v.to_le_bytes();
+    for (rule, spec) in [("paper", "paper"), ("smooth:curvature=2", "smooth:curvature=2"), ("direction:0,1,1", "direction:0,0.7071067811865475,0.7071067811865475")] {
+        let p = Params { width: 96, height: 80, levels: 5, tangents: TangentRule::parse(rule).unwrap() };
+        let want = key(&[
+            ("stage", b"precompute"),
+            ("format_version", &u64le(surftex::precompute::FORMAT_VERSION as u64)),
+            ("upstream", up.as_bytes()),
+            ("width", &u64le(96)),
+            ("height", &u64le(80)),
+            ("levels", &u64le(5)),
+            ("tangents", spec.as_bytes()),
+        ]);
+        assert_eq!(cli::key(&up, &p), want, "{rule}");
+    }
+}
+
 fn write_obj(path: &Path, m: &Mesh) {
     let mut f = std::fs::File::create(path).unwrap();
     for p in &m.positions {
