@@ -105,8 +105,9 @@ impl Precompute {
         Ok(())
     }
 
-    /// Map a file checking only the header and the section table (sizes, bounds, types): all
-    /// views are in bounds, but the payload is not hashed and the tables not cross-checked.
+    /// Map a file checking only the header, the section table (sizes, bounds, types) and the
+    /// framing (reserved fields, unused dimensions, padding, gaps, overlaps):
+    /// all views are in bounds, but the payload is not hashed and the tables not cross-checked.
     /// For a fast summary (`inspect`).
     pub fn open_unverified(path: &Path) -> Result<Precompute> {
         let f = std::fs::File::open(path).map_err(|e| Error::input(path, format!("cannot open: {e}")))?;
