@@ -108,6 +108,37 @@ fn every_parameter_changes_the_key() {
     assert_eq!(k, stage::key("u", &base));
 }
 
+/// The key's encoding as `docs/precompute-format.md` states it (issue 15 item 9), rebuilt with
+/// the BLAKE3 crate alone: a reader can recompute a key without surftex's `KeyBuilder`.
+#[test]
+fn the_key_is_recomputable_from_the_documented_encoding() {
+    fn key(fields: &[(&str, &[u8])]) -> String {
+        let mut h = blake3::Hasher::new();
+        for (label, value) in fields {
+            h.update(&(label.len() as u64).to_le_bytes());
+            h.update(label.as_bytes());
+            h.update(&(value.len() as u64).to_le_bytes());
+            h.update(value);
+        }
+        h.finalize().to_hex().to_string()
+    }
+    let up = "cd".repeat(32);
+    let u64le = |v: u64| v.to_le_bytes();
+    for (rule, spec) in [("paper", "paper"), ("smooth:curvature=2", "smooth:curvature=2"), ("direction:0,1,1", "direction:0,0.7071067811865475,0.7071067811865475")] {
+        let p = Params { width: 96, height: 80, levels: 5, tangents: TangentRule::parse(rule).unwrap() };
+        let want = key(&[
+            ("stage", b"precompute"),
+            ("format_version", &u64le(surftex::precompute::FORMAT_VERSION as u64)),
+            ("upstream", up.as_bytes()),
+            ("width", &u64le(96)),
+            ("height", &u64le(80)),
+            ("levels", &u64le(5)),
+            ("tangents", spec.as_bytes()),
+        ]);
+        assert_eq!(stage::key(&up, &p), want, "{rule}");
+    }
+}
+
 fn write_obj(path: &Path, m: &Mesh) {
     let mut f = std::fs::File::create(path).unwrap();
     for p in &m.positions {
@@ -197,4 +228,16 @@ fn binary_writes_one_cache_entry_reuses_it_and_inspect_reads_it() {
     let (code, _, err) = run(env!("CARGO_BIN_EXE_inspect"), &[corrupt.to_str().unwrap()]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("corrupt.stp"), "{err}");
+    // A non-zero byte in the gap before the payload, which neither hash covers: refused by
+    // the summary too (issue 15 item 9), one line naming the file and the byte.
+    let f = Precompute::open(&path).unwrap();
+    let table_end = f.header().header_bytes as usize;
+    assert!(table_end % 64 != 0, "51 sections leave a gap before the payload");
+    let mut b = std::fs::read(&path).unwrap();
+    b[table_end + 1] = 7;
+    std::fs::write(&corrupt, b).unwrap();
+    let (code, out, err) = run(env!("CARGO_BIN_EXE_inspect"), &[corrupt.to_str().unwrap()]);
+    assert_eq!((code, out.as_str()), (2, ""), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("corrupt.stp") && err.contains(&format!("non-zero byte at {} in the gap", table_end + 1)), "{err}");
 }
