@@ -32,22 +32,25 @@ fn load_a(r: u32, k: u32) -> f32 {
     let o = r * 9u + tap;
     let per_target = 9u * p.corners;
     var s = 0.0;
-    for (var q = bt_offsets[o]; q < bt_offsets[o + 1u]; q++) {
-        let slot = bt_slots[q];
-        let v = dz[(slot / per_target) * p.cg + ch];
+    for (var q = ld_bt_offsets(o); q < ld_bt_offsets(o + 1u); q++) {
+        let slot = ld_bt_slots(q);
+        let v = ld_dz((slot / per_target) * p.cg + ch);
         if (p.weighted == 0u) {
             s += v;
         } else {
-            s += tap_weight[slot] * v;
+            s += ld_tap_weight(slot) * v;
         }
     }
     return s;
 }
 
+// B = the forward-packed weights read transposed per tap: row k = tap · cout + o, column
+// c = input channel i is w_forward[(tap · cin + i) · cout + o] (the same floats as the CPU
+// engine's backward packing, so one copy of the weights serves both directions).
 fn load_b(k: u32, c: u32) -> f32 {
-    return w[k * p.n + c];
+    return ld_w(((k / p.cg) * p.n + c) * p.cg + k % p.cg);
 }
 
 fn store_c(r: u32, c: u32, v: f32) {
-    dx[r * p.n + c] = v;
+    st_dx(r * p.n + c, v);
 }

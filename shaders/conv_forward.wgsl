@@ -22,7 +22,7 @@ fn k_extent() -> u32 {
 }
 
 fn init_c(r: u32, c: u32) -> f32 {
-    return bias[c];
+    return ld_bias(c);
 }
 
 fn load_a(r: u32, k: u32) -> f32 {
@@ -30,23 +30,23 @@ fn load_a(r: u32, k: u32) -> f32 {
     let ch = k % p.cin;
     let base = (r * 9u + tap) * p.corners;
     if (p.weighted == 0u) {
-        var s = x[tap_index[base] * p.cin + ch];
+        var s = ld_x(ld_tap_index(base) * p.cin + ch);
         for (var j = 1u; j < p.corners; j++) {
-            s += x[tap_index[base + j] * p.cin + ch];
+            s += ld_x(ld_tap_index(base + j) * p.cin + ch);
         }
         return s;
     }
-    var s = tap_weight[base] * x[tap_index[base] * p.cin + ch];
+    var s = ld_tap_weight(base) * ld_x(ld_tap_index(base) * p.cin + ch);
     for (var j = 1u; j < p.corners; j++) {
-        s += tap_weight[base + j] * x[tap_index[base + j] * p.cin + ch];
+        s += ld_tap_weight(base + j) * ld_x(ld_tap_index(base + j) * p.cin + ch);
     }
     return s;
 }
 
 fn load_b(k: u32, c: u32) -> f32 {
-    return w[k * p.n + c];
+    return ld_w(k * p.n + c);
 }
 
 fn store_c(r: u32, c: u32, v: f32) {
-    y[r * p.n + c] = max(v, 0.0);
+    st_y(r * p.n + c, max(v, 0.0));
 }

@@ -19,19 +19,19 @@ fn k_extent() -> u32 {
 
 fn init_c(r: u32, c: u32) -> f32 {
     if (p.accumulate != 0u) {
-        return g[r * p.n + c];
+        return ld_g(r * p.n + c);
     }
     return 0.0;
 }
 
 fn load_a(r: u32, k: u32) -> f32 {
-    return f[r * p.k + k];
+    return ld_f(r * p.k + k);
 }
 
 fn load_b(k: u32, c: u32) -> f32 {
-    return d[k * p.n + c];
+    return ld_d(k * p.n + c);
 }
 
 fn store_c(r: u32, c: u32, v: f32) {
-    g[r * p.n + c] = v;
+    st_g(r * p.n + c, v);
 }

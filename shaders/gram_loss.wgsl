@@ -22,12 +22,12 @@ fn main(@builtin(local_invocation_index) li: u32) {
     for (var e = li; e < p.c2; e += 256u) {
         var s = 0.0;
         for (var ch = 0u; ch < p.chunks; ch++) {
-            s += partial[ch * p.c2 + e];
+            s += ld_partial(ch * p.c2 + e);
         }
         let g = s * p.inv_n;
-        gram[e] = g;
-        let d = g - target_gram[e];
-        diff[e] = d * p.coef;
+        st_gram(e, g);
+        let d = g - ld_target_gram(e);
+        st_diff(e, d * p.coef);
         acc += d * d;
     }
     shares[li] = acc;
@@ -39,6 +39,6 @@ fn main(@builtin(local_invocation_index) li: u32) {
         workgroupBarrier();
     }
     if (li == 0u) {
-        loss[p.slot] = shares[0] * p.scale;
+        st_loss(p.slot, shares[0] * p.scale);
     }
 }

@@ -21,13 +21,13 @@ fn init_c(r: u32, c: u32) -> f32 {
 }
 
 fn load_a(i: u32, k: u32) -> f32 {
-    return f[(chunk * p.k + k) * p.m + i];
+    return ld_f((chunk * p.k + k) * p.m + i);
 }
 
 fn load_b(k: u32, j: u32) -> f32 {
-    return f[(chunk * p.k + k) * p.n + j];
+    return ld_f((chunk * p.k + k) * p.n + j);
 }
 
 fn store_c(i: u32, j: u32, v: f32) {
-    partial[chunk * p.m * p.n + i * p.n + j] = v;
+    st_partial(chunk * p.m * p.n + i * p.n + j, v);
 }

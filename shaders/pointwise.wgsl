@@ -36,7 +36,7 @@ fn preprocess(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nw
     }
     let scale = array<f32, 3>(p.f0, p.f1, p.f2);
     let offset = array<f32, 3>(p.f3, p.f4, p.f5);
-    dst[e] = src[e - ch + s] * scale[ch] + offset[ch];
+    st_dst(e, ld_src(e - ch + s) * scale[ch] + offset[ch]);
 }
 
 // The gradient through `preprocess`: d/d(RGB) from d/d(network input).
@@ -52,7 +52,7 @@ fn preprocess_backward(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workg
         s = 2u - ch;
     }
     let scale = array<f32, 3>(p.f0, p.f1, p.f2);
-    dst[e] = src[e - ch + s] * scale[s];
+    st_dst(e, ld_src(e - ch + s) * scale[s]);
 }
 
 // Group average pooling: dst[g, ch] = mean of src[member, ch] over the group's members
@@ -65,13 +65,13 @@ fn pool_forward(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) 
     }
     let g = e / p.c;
     let ch = e % p.c;
-    let b = offsets[g];
-    let end = offsets[g + 1u];
+    let b = ld_offsets(g);
+    let end = ld_offsets(g + 1u);
     var s = 0.0;
     for (var q = b; q < end; q++) {
-        s += src[index[q] * p.c + ch];
+        s += ld_src(ld_index(q) * p.c + ch);
     }
-    dst[e] = s * (1.0 / f32(end - b));
+    st_dst(e, s * (1.0 / f32(end - b)));
 }
 
 // Its gradient through group_of (`index`): dst[i, ch] = src[group_of[i], ch] / |group|.
@@ -83,9 +83,9 @@ fn pool_backward(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups)
     }
     let i = e / p.c;
     let ch = e % p.c;
-    let g = index[i];
-    let inv = 1.0 / f32(offsets[g + 1u] - offsets[g]);
-    dst[e] = inv * src[g * p.c + ch];
+    let g = ld_index(i);
+    let inv = 1.0 / f32(ld_offsets(g + 1u) - ld_offsets(g));
+    st_dst(e, inv * ld_src(g * p.c + ch));
 }
 
 // ReLU mask of the backward pass: the gradient vanishes where the output was not positive
@@ -96,8 +96,8 @@ fn relu_mask(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg
     if (e >= p.len) {
         return;
     }
-    if (aux[e] <= 0.0) {
-        dst[e] = 0.0;
+    if (ld_aux(e) <= 0.0) {
+        st_dst(e, 0.0);
     }
 }
 
@@ -110,10 +110,10 @@ fn adam(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec
     if (e >= p.len) {
         return;
     }
-    let g = src[e];
-    let m = p.f1 * dst2[e] + p.f2 * g;
-    let v = p.f3 * dst3[e] + p.f4 * g * g;
-    dst2[e] = m;
-    dst3[e] = v;
-    dst[e] = clamp(dst[e] - p.f0 * m / (sqrt(v) + p.f5), p.f6, p.f7);
+    let g = ld_src(e);
+    let m = p.f1 * ld_dst2(e) + p.f2 * g;
+    let v = p.f3 * ld_dst3(e) + p.f4 * g * g;
+    st_dst2(e, m);
+    st_dst3(e, v);
+    st_dst(e, clamp(ld_dst(e) - p.f0 * m / (sqrt(v) + p.f5), p.f6, p.f7));
 }

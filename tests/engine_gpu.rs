@@ -98,22 +98,66 @@ fn flat_grid_32_agrees_with_the_cpu_engine() {
     agree("flat grid 32²", &ctx, &net, &tables_of(&precompute::shapes::grid(8, 1.0), 32));
 }
 
-/// A plan that does not fit the adapter is refused before anything is allocated, with an
+/// A buffer larger than the adapter binds is split, not refused; a plan whose buffers would
+/// need more parts than the engine binds is refused before anything is allocated, with an
 /// input error saying how much it needs (no adapter needed: the limits are made up).
 #[test]
-fn oversized_plan_is_refused_with_the_memory_it_needs() {
+fn oversized_plan_is_split_or_refused_with_the_memory_it_needs() {
     let net = Network::new(&engine_util::random_vgg([8, 16, 16, 32, 32], 5), &LayerSet::All, "test").unwrap();
     let tables = engine_util::random_tables(&[3000, 800, 200, 50, 12, 3], 6);
     let plan = surftex::engine::gpu::plan::Plan::new(&net, &tables.view()).unwrap();
     let mut limits = wgpu::Limits::default();
     plan.check(&limits, "test adapter").unwrap();
-    limits.max_storage_buffer_binding_size = 64 << 10;
+    let biggest = plan.buffers.iter().map(|b| b.1).max().unwrap();
+    limits.max_storage_buffer_binding_size = biggest / 3;
+    plan.check(&limits, "test adapter").expect("split into parts, not refused");
+    limits.max_storage_buffer_binding_size = 256;
     let err = plan.check(&limits, "test adapter").unwrap_err();
     let msg = err.to_string();
     assert_eq!(err.exit_code(), 2, "{msg}");
     assert!(msg.starts_with("--engine: texture too large for adapter test adapter"), "{msg}");
     assert!(msg.contains("MiB in all"), "{msg}");
-    assert!(plan.total_bytes() > 3000 * 3 * 4 * 5, "the estimate counts the texel buffers");
+    assert!(plan.total_bytes() > 3000 * 3 * 4 * 4, "the estimate counts the texel buffers");
+    // The transient tensors share buffers: less than one buffer each, never less than the
+    // largest two that are live together (an activation and the gradient below it).
+    assert!(plan.shared.iter().sum::<u64>() < plan.unshared_bytes(), "{:?}", plan.shared);
+}
+
+/// With the engine's binding limit lowered (12 KiB), the tables, activations, gradients and
+/// texels of a 32² grid are split into several bindings each, and everything has the same
+/// bits as on the unsplit engine: Grams, loss, gradient and three Adam steps.
+#[test]
+fn split_buffers_give_the_same_bits() {
+    let Some(ctx) = context() else { return };
+    let net = Network::new(&engine_util::random_vgg([8, 16, 16, 32, 32], 5), &LayerSet::All, "test").unwrap();
+    let tables = tables_of(&precompute::shapes::grid(8, 1.0), 32);
+    let t = tables.view();
+    let n = t.levels[0].count;
+    let limit = 12u64 << 10;
+    let small = ctx.clone().with_binding_limit(limit);
+    let plan = surftex::engine::gpu::plan::Plan::new(&net, &t).unwrap();
+    let parts = |bytes: u64| bytes.div_ceil(surftex::engine::gpu::plan::Plan::part_elems(&small.limits) * 4);
+    assert!(parts(plan.buffers.iter().map(|b| b.1).max().unwrap()) >= 10, "the tables split");
+    assert!(parts(*plan.shared.iter().max().unwrap()) >= 3, "the activations split");
+    eprintln!(
+        "split: {} storage buffers per shader allowed, parts of {limit} bytes, the largest buffer in {} parts",
+        small.limits.max_storage_buffers_per_shader_stage,
+        parts(plan.buffers.iter().map(|b| b.1).max().unwrap())
+    );
+    let mut cpu = CpuEngine::new(&net, Domain::Surface(t.clone())).unwrap();
+    let targets = cpu.grams(&random_image(n, 31)).unwrap();
+    let x = random_image(n, 32);
+    let bits = |gpu: &mut GpuEngine| {
+        let grams: Vec<Vec<u32>> = gpu.grams(&x).unwrap().iter().map(|g| g.data.iter().map(|v| v.to_bits()).collect()).collect();
+        let mut g = vec![0.0f32; n * 3];
+        let l = gpu.loss_grad(&x, &Objective::style(&targets), &mut g).unwrap();
+        let mut st = Checkpoint::fresh(x.clone(), String::new());
+        surftex::synth::gpu_loop::optimize(gpu, &targets, &mut st, 3, 0.1, &[], 0, |_| Ok(())).unwrap();
+        (grams, l.total.to_bits(), g.iter().map(|v| v.to_bits()).collect::<Vec<u32>>(), st.texels, st.losses)
+    };
+    let whole = bits(&mut GpuEngine::new(&ctx, &net, &t).unwrap());
+    let split = bits(&mut GpuEngine::new(&small, &net, &t).unwrap());
+    assert!(whole == split, "the split engine differs from the unsplit one");
 }
 
 /// Same inputs, same adapter: the same bits, from one engine twice and from a fresh engine;

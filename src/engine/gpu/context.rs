@@ -4,7 +4,7 @@
 //! as lavapipe and llvmpipe); `WGPU_ADAPTER_NAME` (a case-insensitive substring) and
 //! `WGPU_BACKEND` narrow the candidates, as they do for `render`. The device is requested with
 //! the adapter's own maximum limits, so that large buffers and dispatches get what the hardware
-//! allows, and the engine then checks its plan against those limits (see `memory`).
+//! allows, and the engine then checks its plan against those limits (see `plan`).
 //!
 //! A context is cheap to share: engines for several scales (or a CPU fallback decision) can be
 //! built on one context.
@@ -90,6 +90,17 @@ impl GpuContext {
         }))
         .map_err(|e| Error::input("--engine", format!("adapter {} refused a device: {e}", info.name)))?;
         Ok(Some(GpuContext { device, queue, info, limits }))
+    }
+
+    /// This context with the engine's view of the binding limits lowered to `bytes` (the device
+    /// keeps its own): `max_storage_buffer_binding_size` and `max_buffer_size` as an adapter
+    /// with small bindings would report them, so that the split path of large buffers can be
+    /// exercised (and compared bit for bit with the unsplit one) on any adapter.
+    pub fn with_binding_limit(mut self, bytes: u64) -> GpuContext {
+        let bytes = bytes.max(256);
+        self.limits.max_storage_buffer_binding_size = self.limits.max_storage_buffer_binding_size.min(bytes);
+        self.limits.max_buffer_size = self.limits.max_buffer_size.min(bytes);
+        self
     }
 
     /// "name (backend, kind)" for logs and the JSON line.

@@ -25,8 +25,8 @@ use super::{Engine, Loss, Objective};
 use crate::error::{Error, Result};
 use crate::tables::{SurfaceTables, TAPS};
 use crate::weights::Preprocessing;
-use kernels::{grid, Kernels, Pass, GEMM_TILE, GRAM_CHUNK, POINTWISE_GROUP};
-use plan::Plan;
+use kernels::{grid, Kernels, Op, Pass, Split, GEMM_TILE, GRAM_CHUNK, POINTWISE_GROUP};
+use plan::{Plan, Tensor};
 use wgpu::util::DeviceExt;
 
 /// One Adam update's coefficients (the caller keeps the step count and the schedule).
@@ -45,8 +45,8 @@ pub struct AdamStep {
 /// A chosen layer's device buffers.
 struct LayerBufs {
     channels: usize,
-    gram: wgpu::Buffer,
-    target: wgpu::Buffer,
+    gram: Split,
+    target: Split,
 }
 
 /// The GPU engine of one network on one surface.
@@ -54,11 +54,11 @@ pub struct GpuEngine {
     ctx: GpuContext,
     n0: usize,
     layers: Vec<LayerBufs>,
-    texels: wgpu::Buffer,
-    adam_m: wgpu::Buffer,
-    adam_v: wgpu::Buffer,
-    grad: wgpu::Buffer,
-    loss: wgpu::Buffer,
+    texels: Split,
+    adam_m: Split,
+    adam_v: Split,
+    grad: Split,
+    loss: Split,
     adam_params: wgpu::Buffer,
     /// Where each step's losses are read back (made once, like everything a step uses).
     loss_staging: wgpu::Buffer,
@@ -69,31 +69,57 @@ pub struct GpuEngine {
     pub device_bytes: u64,
 }
 
-fn storage(ctx: &GpuContext, label: &str, bytes: u64) -> wgpu::Buffer {
-    ctx.device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some(label),
-        size: bytes.max(16).next_multiple_of(4),
-        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    })
+/// How the engine's buffers are made: every one split into parts of `part_elems` elements.
+struct Alloc<'a> {
+    ctx: &'a GpuContext,
+    part_elems: u64,
 }
 
-fn upload<T: bytemuck::Pod>(ctx: &GpuContext, label: &str, data: &[T]) -> wgpu::Buffer {
-    let bytes: &[u8] = bytemuck::cast_slice(data);
-    if bytes.len() < 16 {
-        let mut padded = bytes.to_vec();
-        padded.resize(16, 0);
-        return ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some(label),
-            contents: &padded,
-            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
-        });
+impl Alloc<'_> {
+    /// A zeroed storage buffer of `bytes` (at least 16), in parts.
+    fn storage(&self, label: &str, bytes: u64) -> Split {
+        let elems = bytes.max(16).div_ceil(4);
+        let parts = (0..elems.div_ceil(self.part_elems))
+            .map(|p| {
+                let n = (elems - p * self.part_elems).min(self.part_elems);
+                self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some(label),
+                    size: (n * 4).max(16),
+                    usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                })
+            })
+            .collect();
+        Split { parts, part_elems: self.part_elems, elems }
     }
-    ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: Some(label),
-        contents: bytes,
-        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
-    })
+
+    /// A storage buffer holding `data` (4-byte elements), in parts.
+    fn upload<T: bytemuck::Pod>(&self, label: &str, data: &[T]) -> Split {
+        let bytes: &[u8] = bytemuck::cast_slice(data);
+        let elems = (bytes.len() as u64 / 4).max(4);
+        let part_bytes = self.part_elems as usize * 4;
+        let parts = (0..elems.div_ceil(self.part_elems) as usize)
+            .map(|p| {
+                let chunk = &bytes[(p * part_bytes).min(bytes.len())..((p + 1) * part_bytes).min(bytes.len())];
+                let mut padded = chunk.to_vec();
+                padded.resize(chunk.len().max(16), 0);
+                self.ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(label),
+                    contents: &padded,
+                    usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+                })
+            })
+            .collect();
+        Split { parts, part_elems: self.part_elems, elems }
+    }
+}
+
+/// Write `data` into `s` from element 0.
+fn write_split(queue: &wgpu::Queue, s: &Split, data: &[f32]) {
+    for (p, off, n) in s.ranges(0, data.len() as u64) {
+        let start = (p as u64 * s.part_elems + off) as usize;
+        queue.write_buffer(&s.parts[p], off * 4, bytemuck::cast_slice(&data[start..start + n as usize]));
+    }
 }
 
 /// A read-back buffer for `floats` f32 (each read-back slice starts 8-byte aligned).
@@ -175,7 +201,9 @@ impl GpuEngine {
     }
 
     fn build(ctx: &GpuContext, net: &Network, tables: &SurfaceTables, plan: &Plan) -> Result<GpuEngine> {
-        let k = Kernels::new(&ctx.device)?;
+        let part_elems = Plan::part_elems(&ctx.limits);
+        let mut k = Kernels::new(part_elems, ctx.limits.max_storage_buffers_per_shader_stage);
+        let al = Alloc { ctx, part_elems };
         let dev = &ctx.device;
         let max_dim = ctx.limits.max_compute_workgroups_per_dimension;
         let f = 4u64;
@@ -185,61 +213,64 @@ impl GpuEngine {
 
         // Tables of the levels the network uses.
         struct LevelBufs {
-            tap_index: wgpu::Buffer,
-            tap_weight: wgpu::Buffer,
-            bt_offsets: wgpu::Buffer,
-            bt_slots: wgpu::Buffer,
+            tap_index: Split,
+            tap_weight: Split,
+            bt_offsets: Split,
+            bt_slots: Split,
         }
         let mut lv = Vec::with_capacity(levels);
         for l in 0..levels {
             let t = &tables.levels[l];
             let (bo, bs) = regroup_backward(t.count, t.corners, t.back_offsets, t.back_slots);
             lv.push(LevelBufs {
-                tap_index: upload(ctx, "tap_index", t.tap_index),
+                tap_index: al.upload("tap_index", t.tap_index),
                 tap_weight: match t.tap_weight {
-                    Some(w) => upload(ctx, "tap_weight", w),
-                    None => upload(ctx, "tap_weight (none)", &[0.0f32; 4]),
+                    Some(w) => al.upload("tap_weight", w),
+                    None => al.upload("tap_weight (none)", &[0.0f32; 4]),
                 },
-                bt_offsets: upload(ctx, "bt_offsets", &bo),
-                bt_slots: upload(ctx, "bt_slots", &bs),
+                bt_offsets: al.upload("bt_offsets", &bo),
+                bt_slots: al.upload("bt_slots", &bs),
             });
         }
-        let pools: Vec<[wgpu::Buffer; 3]> = tables.poolings[..levels - 1]
+        let pools: Vec<[Split; 3]> = tables.poolings[..levels - 1]
             .iter()
-            .map(|p| [upload(ctx, "pool offsets", p.offsets), upload(ctx, "pool members", p.members), upload(ctx, "group_of", p.group_of)])
+            .map(|p| [al.upload("pool offsets", p.offsets), al.upload("pool members", p.members), al.upload("group_of", p.group_of)])
             .collect();
 
-        // Activations (every stage's output, kept for the backward pass) and gradients.
-        let texels = storage(ctx, "texels", (n0 * 3) as u64 * f);
-        let adam_m = storage(ctx, "adam m", (n0 * 3) as u64 * f);
-        let adam_v = storage(ctx, "adam v", (n0 * 3) as u64 * f);
-        let grad = storage(ctx, "texel gradient", (n0 * 3) as u64 * f);
-        let x0 = storage(ctx, "network input", (n0 * 3) as u64 * f);
-        let acts: Vec<wgpu::Buffer> = (0..depth).map(|i| storage(ctx, net.names[i].as_str(), plan.stage_floats(i) as u64 * f)).collect();
-        let grads: Vec<[wgpu::Buffer; 2]> = plan
-            .grad_slot_floats
-            .iter()
-            .map(|s| [storage(ctx, "gradient", s[0] as u64 * f), storage(ctx, "gradient", s[1] as u64 * f)])
-            .collect();
-        let grad_of = |i: usize| &grads[plan.stage_level(i)][plan.grad_slot[i]];
-        let dx0 = &grads[0][plan.input_grad_slot];
+        // The optimization state, and the shared buffers the plan puts the step's transient
+        // tensors in (activations, gradients, the network input and its gradient, partials).
+        let texels = al.storage("texels", (n0 * 3) as u64 * f);
+        let adam_m = al.storage("adam m", (n0 * 3) as u64 * f);
+        let adam_v = al.storage("adam v", (n0 * 3) as u64 * f);
+        let grad = al.storage("texel gradient", (n0 * 3) as u64 * f);
+        let shared: Vec<Split> = plan.shared.iter().map(|&b| al.storage("shared", b)).collect();
+        let of = |t: Tensor| &shared[plan.buffer_of(t)];
+        let x0 = of(Tensor::Input);
+        let dx0 = of(Tensor::InputGrad);
 
         let chosen = &net.chosen;
         let nl = chosen.len();
-        let loss = storage(ctx, "loss", (nl as u64 * f).max(16));
+        let loss = al.storage("loss", (nl as u64 * f).max(16));
         let mut layers = Vec::with_capacity(nl);
-        let mut partials = Vec::with_capacity(nl);
         let mut diffs = Vec::with_capacity(nl);
         for &i in chosen {
             let c = net.channels(i);
-            let chunks = plan.stage_count(i).div_ceil(GRAM_CHUNK as usize).max(1);
-            partials.push(storage(ctx, "gram partials", (chunks * c * c) as u64 * f));
-            diffs.push(storage(ctx, "gram diff", (c * c) as u64 * f));
-            layers.push(LayerBufs { channels: c, gram: storage(ctx, "gram", (c * c) as u64 * f), target: storage(ctx, "target gram", (c * c) as u64 * f) });
+            diffs.push(al.storage("gram diff", (c * c) as u64 * f));
+            layers.push(LayerBufs { channels: c, gram: al.storage("gram", (c * c) as u64 * f), target: al.storage("target gram", (c * c) as u64 * f) });
         }
+        // One copy of each conv's weights serves both directions (the backward reads it
+        // transposed per tap).
+        let weights: Vec<Option<(Split, Split)>> = net.stages[..depth]
+            .iter()
+            .map(|s| match s {
+                Stage::Conv { conv, .. } => Some((al.upload("conv weights", &conv.forward), al.upload("conv bias", &conv.bias))),
+                Stage::Pool { .. } => None,
+            })
+            .collect();
 
-        let tiles = |m: usize, n: usize| -> Result<[u32; 2]> {
-            grid((m.div_ceil(GEMM_TILE as usize) * n.div_ceil(GEMM_TILE as usize)) as u64, max_dim)
+        let tiles = |m: usize, n: usize| -> Result<[u32; 3]> {
+            let g = grid((m.div_ceil(GEMM_TILE as usize) * n.div_ceil(GEMM_TILE as usize)) as u64, max_dim)?;
+            Ok([g[0], g[1], 1])
         };
         let pointwise = |len: usize| -> Result<[u32; 3]> {
             let g = grid(len.div_ceil(POINTWISE_GROUP as usize) as u64, max_dim)?;
@@ -249,26 +280,27 @@ impl GpuEngine {
         // Forward: preprocess, the stages, and per chosen layer its Gram and loss terms.
         let mut forward = Vec::new();
         let pre = uniform(ctx, &preprocess_words(net.preprocessing, n0 * 3));
-        forward.push(Pass::new(dev, &k.preprocess, &[(0, &pre), (1, &texels), (5, &x0)], pointwise(n0 * 3)?));
+        forward.push(Pass::new(dev, &mut k, Op::Preprocess, &pre, &[(1, &texels), (5, x0)], pointwise(n0 * 3)?)?);
         let mut slot = 0usize;
         for i in 0..depth {
-            let input = if i == 0 { &x0 } else { &acts[i - 1] };
+            let input = if i == 0 { x0 } else { of(Tensor::Act(i - 1)) };
+            let out = of(Tensor::Act(i));
             match &net.stages[i] {
                 Stage::Conv { level, conv } => {
                     let t = &tables.levels[*level];
                     let (n, cin, cout) = (t.count, conv.cin, conv.cout);
                     let kk = TAPS * cin;
                     let p = uniform(ctx, &[n as u32, cout as u32, kk as u32, cin as u32, t.corners as u32, t.tap_weight.is_some() as u32]);
-                    let w = upload(ctx, "conv weights", &conv.forward);
-                    let b = upload(ctx, "conv bias", &conv.bias);
-                    let g = tiles(n, cout)?;
+                    let (w, b) = weights[i].as_ref().expect("a conv has weights");
                     let lb = &lv[*level];
                     forward.push(Pass::new(
                         dev,
-                        &k.conv_forward,
-                        &[(0, &p), (1, input), (2, &lb.tap_index), (3, &lb.tap_weight), (4, &w), (5, &b), (6, &acts[i])],
-                        [g[0], g[1], 1],
-                    ));
+                        &mut k,
+                        Op::ConvForward,
+                        &p,
+                        &[(1, input), (2, &lb.tap_index), (3, &lb.tap_weight), (4, w), (5, b), (6, out)],
+                        tiles(n, cout)?,
+                    )?);
                 }
                 Stage::Pool { level, channels } => {
                     let groups = tables.levels[level + 1].count;
@@ -276,10 +308,12 @@ impl GpuEngine {
                     let pb = &pools[*level];
                     forward.push(Pass::new(
                         dev,
-                        &k.pool_forward,
-                        &[(0, &p), (1, input), (3, &pb[0]), (4, &pb[1]), (5, &acts[i])],
+                        &mut k,
+                        Op::PoolForward,
+                        &p,
+                        &[(1, input), (3, &pb[0]), (4, &pb[1]), (5, out)],
                         pointwise(groups * channels)?,
-                    ));
+                    )?);
                 }
             }
             if slot < nl && chosen[slot] == i {
@@ -288,9 +322,10 @@ impl GpuEngine {
                 if chunks > max_dim as usize {
                     return Err(Error::Internal(format!("{chunks} Gram chunks exceed the adapter's grid")));
                 }
+                let partials = of(Tensor::Partials(slot));
                 let p = uniform(ctx, &[c as u32, c as u32, GRAM_CHUNK, n as u32]);
                 let g = tiles(c, c)?;
-                forward.push(Pass::new(dev, &k.gram_partial, &[(0, &p), (1, &acts[i]), (2, &partials[slot])], [g[0], g[1], chunks as u32]));
+                forward.push(Pass::new(dev, &mut k, Op::GramPartial, &p, &[(1, out), (2, partials)], [g[0], g[1], chunks as u32])?);
                 let scale = 1.0 / ((c * c) as f64 * nl as f64);
                 let coef = 4.0 / (nl as f64 * (c * c) as f64 * n.max(1) as f64);
                 let inv_n = 1.0 / n.max(1) as f64;
@@ -300,10 +335,12 @@ impl GpuEngine {
                 );
                 forward.push(Pass::new(
                     dev,
-                    &k.gram_loss,
-                    &[(0, &p), (1, &partials[slot]), (2, &layers[slot].target), (3, &layers[slot].gram), (4, &diffs[slot]), (5, &loss)],
+                    &mut k,
+                    Op::GramLoss,
+                    &p,
+                    &[(1, partials), (2, &layers[slot].target), (3, &layers[slot].gram), (4, &diffs[slot]), (5, &loss)],
                     [1, 1, 1],
-                ));
+                )?);
                 slot += 1;
             }
         }
@@ -312,31 +349,32 @@ impl GpuEngine {
         let mut backward = Vec::new();
         let mut slot = nl;
         for i in (0..depth).rev() {
-            let gi = grad_of(i);
+            let gi = of(Tensor::Grad(i));
+            let act = of(Tensor::Act(i));
             let (n, c) = (plan.stage_count(i), net.channels(i));
             if slot > 0 && chosen[slot - 1] == i {
                 slot -= 1;
                 let p = uniform(ctx, &[n as u32, c as u32, c as u32, (i + 1 != depth) as u32]);
-                let g = tiles(n, c)?;
-                backward.push(Pass::new(dev, &k.feature_grad, &[(0, &p), (1, &acts[i]), (2, &diffs[slot]), (3, gi)], [g[0], g[1], 1]));
+                backward.push(Pass::new(dev, &mut k, Op::FeatureGrad, &p, &[(1, act), (2, &diffs[slot]), (3, gi)], tiles(n, c)?)?);
             }
-            let below = if i == 0 { dx0 } else { grad_of(i - 1) };
+            let below = if i == 0 { dx0 } else { of(Tensor::Grad(i - 1)) };
             match &net.stages[i] {
                 Stage::Conv { level, conv } => {
                     let p = uniform(ctx, &[(n * c) as u32, c as u32]);
-                    backward.push(Pass::new(dev, &k.relu_mask, &[(0, &p), (2, &acts[i]), (5, gi)], pointwise(n * c)?));
+                    backward.push(Pass::new(dev, &mut k, Op::ReluMask, &p, &[(2, act), (5, gi)], pointwise(n * c)?)?);
                     let t = &tables.levels[*level];
                     let (cin, cout) = (conv.cin, conv.cout);
                     let p = uniform(ctx, &[n as u32, cin as u32, (TAPS * cout) as u32, cout as u32, t.corners as u32, t.tap_weight.is_some() as u32]);
-                    let w = upload(ctx, "conv weights (backward)", &conv.backward);
-                    let g = tiles(n, cin)?;
+                    let (w, _) = weights[i].as_ref().expect("a conv has weights");
                     let lb = &lv[*level];
                     backward.push(Pass::new(
                         dev,
-                        &k.conv_backward,
-                        &[(0, &p), (1, gi), (2, &lb.bt_offsets), (3, &lb.bt_slots), (4, &lb.tap_weight), (5, &w), (6, below)],
-                        [g[0], g[1], 1],
-                    ));
+                        &mut k,
+                        Op::ConvBackward,
+                        &p,
+                        &[(1, gi), (2, &lb.bt_offsets), (3, &lb.bt_slots), (4, &lb.tap_weight), (5, w), (6, below)],
+                        tiles(n, cin)?,
+                    )?);
                 }
                 Stage::Pool { level, channels } => {
                     let rows = tables.levels[*level].count;
@@ -344,23 +382,27 @@ impl GpuEngine {
                     let pb = &pools[*level];
                     backward.push(Pass::new(
                         dev,
-                        &k.pool_backward,
-                        &[(0, &p), (1, gi), (3, &pb[0]), (4, &pb[2]), (5, below)],
+                        &mut k,
+                        Op::PoolBackward,
+                        &p,
+                        &[(1, gi), (3, &pb[0]), (4, &pb[2]), (5, below)],
                         pointwise(rows * channels)?,
-                    ));
+                    )?);
                 }
             }
         }
         let pre = uniform(ctx, &preprocess_words(net.preprocessing, n0 * 3));
-        backward.push(Pass::new(dev, &k.preprocess_backward, &[(0, &pre), (1, dx0), (5, &grad)], pointwise(n0 * 3)?));
+        backward.push(Pass::new(dev, &mut k, Op::PreprocessBackward, &pre, &[(1, dx0), (5, &grad)], pointwise(n0 * 3)?)?);
 
         let adam_params = uniform(ctx, &[0u32; 16]);
         let adam = Pass::new(
             dev,
-            &k.adam,
-            &[(0, &adam_params), (1, &grad), (5, &texels), (6, &adam_m), (7, &adam_v)],
+            &mut k,
+            Op::Adam,
+            &adam_params,
+            &[(1, &grad), (5, &texels), (6, &adam_m), (7, &adam_v)],
             pointwise(n0 * 3)?,
-        );
+        )?;
         let loss_staging = staging(dev, nl);
         Ok(GpuEngine {
             loss_staging,
@@ -398,7 +440,7 @@ impl GpuEngine {
             return Err(Error::Internal("target Grams do not match the network's layer set".into()));
         }
         for (t, l) in targets.iter().zip(&self.layers) {
-            self.ctx.queue.write_buffer(&l.target, 0, bytemuck::cast_slice(&t.data));
+            write_split(&self.ctx.queue, &l.target, &t.data);
         }
         Ok(())
     }
@@ -415,9 +457,9 @@ impl GpuEngine {
         for (what, data) in [("texels", texels), ("Adam m", m), ("Adam v", v)] {
             self.check_len(what, data.len())?;
         }
-        self.ctx.queue.write_buffer(&self.texels, 0, bytemuck::cast_slice(texels));
-        self.ctx.queue.write_buffer(&self.adam_m, 0, bytemuck::cast_slice(m));
-        self.ctx.queue.write_buffer(&self.adam_v, 0, bytemuck::cast_slice(v));
+        write_split(&self.ctx.queue, &self.texels, texels);
+        write_split(&self.ctx.queue, &self.adam_m, m);
+        write_split(&self.ctx.queue, &self.adam_v, v);
         Ok(())
     }
 
@@ -466,13 +508,13 @@ impl GpuEngine {
     }
 
     /// Run `passes` (if any) in one command buffer, then copy `what` (buffer, floats) back.
-    fn read(&self, what: &[(&wgpu::Buffer, usize)], passes: Option<&[&[Pass]]>) -> Result<Vec<Vec<f32>>> {
+    fn read(&self, what: &[(&Split, usize)], passes: Option<&[&[Pass]]>) -> Result<Vec<Vec<f32>>> {
         let floats: usize = what.iter().map(|(_, n)| n.next_multiple_of(2)).sum();
         self.read_with(&staging(&self.ctx.device, floats), what, passes)
     }
 
     /// [`GpuEngine::read`] through a given read-back buffer (large enough for `what`).
-    fn read_with(&self, staging: &wgpu::Buffer, what: &[(&wgpu::Buffer, usize)], passes: Option<&[&[Pass]]>) -> Result<Vec<Vec<f32>>> {
+    fn read_with(&self, staging: &wgpu::Buffer, what: &[(&Split, usize)], passes: Option<&[&[Pass]]>) -> Result<Vec<Vec<f32>>> {
         let dev = &self.ctx.device;
         let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("synth step") });
         if let Some(lists) = passes {
@@ -485,11 +527,12 @@ impl GpuEngine {
         }
         let mut off = 0u64;
         for (b, n) in what {
-            let bytes = *n as u64 * 4;
-            if bytes > 0 {
-                enc.copy_buffer_to_buffer(b, 0, staging, off, bytes);
+            let mut at = off;
+            for (p, within, len) in b.ranges(0, *n as u64) {
+                enc.copy_buffer_to_buffer(&b.parts[p], within * 4, staging, at, len * 4);
+                at += len * 4;
             }
-            off += bytes.next_multiple_of(8);
+            off += (*n as u64 * 4).next_multiple_of(8);
         }
         self.ctx.queue.submit([enc.finish()]);
         let (tx, rx) = std::sync::mpsc::channel();
@@ -522,8 +565,8 @@ impl Engine for GpuEngine {
     /// Overwrites the texels held on the device.
     fn grams(&mut self, rgb: &[f32]) -> Result<Vec<Gram>> {
         self.check_len("input", rgb.len())?;
-        self.ctx.queue.write_buffer(&self.texels, 0, bytemuck::cast_slice(rgb));
-        let what: Vec<(&wgpu::Buffer, usize)> = self.layers.iter().map(|l| (&l.gram, l.channels * l.channels)).collect();
+        write_split(&self.ctx.queue, &self.texels, rgb);
+        let what: Vec<(&Split, usize)> = self.layers.iter().map(|l| (&l.gram, l.channels * l.channels)).collect();
         let data = self.read(&what, Some(&[&self.forward]))?;
         Ok(data.into_iter().zip(&self.layers).map(|(data, l)| Gram { channels: l.channels, data }).collect())
     }
@@ -542,7 +585,7 @@ impl Engine for GpuEngine {
         self.check_len("input", rgb.len())?;
         self.check_len("gradient", grad.len())?;
         self.set_targets(objective.style)?;
-        self.ctx.queue.write_buffer(&self.texels, 0, bytemuck::cast_slice(rgb));
+        write_split(&self.ctx.queue, &self.texels, rgb);
         let out = self.read(&[(&self.loss, self.layers.len()), (&self.grad, self.n0 * 3)], Some(&[&self.forward, &self.backward]))?;
         grad.copy_from_slice(&out[1]);
         Ok(self.loss_of(&out[0]))

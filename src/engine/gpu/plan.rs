@@ -1,29 +1,84 @@
 //! The GPU engine's buffers, sized before anything is allocated: the memory estimate, the
-//! check against the adapter's limits, and which gradient buffer each stage uses.
+//! check against the adapter's limits, how large buffers split into parts, and which
+//! physical buffer each short-lived tensor of a step lives in.
 //!
-//! Activations of every stage are kept for the backward pass. Gradients need only two
-//! buffers per level (the gradient being read and the one being written), ping-ponged down
-//! the stages of a level.
+//! A step is a fixed sequence of passes (forward, Grams, backward, Adam), so the live range of
+//! every transient tensor (each stage's activation, each stage's gradient, the network input
+//! and its gradient, the Gram partials) is known in advance: from the pass that writes it to
+//! the last pass that reads it. Tensors whose live ranges do not overlap share one device
+//! buffer (greedy interval allocation in pass order, a free buffer of the best size first).
+//! With the default layer set every activation is read again by the backward (its Gram's
+//! gradient and its ReLU mask), so what this saves is mostly the gradients: each lands in the
+//! buffer of an activation the backward has finished with.
+//!
+//! Everything that persists across steps (tables, weights, texels, Adam's moments, Grams and
+//! targets) has a buffer of its own.
 
-use super::kernels::GRAM_CHUNK;
+use super::kernels::{GRAM_CHUNK, MAX_PARTS};
 use crate::engine::network::{Network, Stage};
 use crate::error::{Error, Result};
 use crate::tables::{SurfaceTables, TAPS};
 
 const MIB: f64 = (1u64 << 20) as f64;
 
+/// A transient tensor of a step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Tensor {
+    /// The preprocessed network input (`locations × 3`).
+    Input,
+    /// Stage i's output.
+    Act(usize),
+    /// The gradient w.r.t. stage i's output.
+    Grad(usize),
+    /// The gradient w.r.t. the network input.
+    InputGrad,
+    /// The split-K Gram partials of the chosen layer at this index of `chosen`.
+    Partials(usize),
+}
+
 pub struct Plan {
     levels: Vec<usize>,
     stage_level: Vec<usize>,
     stage_channels: Vec<usize>,
-    /// Which of its level's two gradient buffers holds the gradient of stage i's output.
-    pub grad_slot: Vec<usize>,
-    /// Which level-0 gradient buffer holds the gradient of the network input.
-    pub input_grad_slot: usize,
-    /// Floats of each level's two gradient buffers.
-    pub grad_slot_floats: Vec<[usize; 2]>,
+    /// Every transient tensor: (which, floats, physical buffer).
+    pub tensors: Vec<(Tensor, usize, usize)>,
+    /// Bytes of each physical buffer the transient tensors share.
+    pub shared: Vec<u64>,
     /// Every buffer the engine allocates: (what, bytes).
     pub buffers: Vec<(String, u64)>,
+}
+
+/// The passes of a step in order, as (tensors read, tensors written): what the live ranges
+/// are computed from. It mirrors the recording in `GpuEngine::build`.
+fn passes(net: &Network) -> Vec<(Vec<Tensor>, Vec<Tensor>)> {
+    use Tensor::*;
+    let depth = net.depth();
+    let mut out = vec![(vec![], vec![Input])];
+    let mut slot = 0;
+    for i in 0..depth {
+        let input = if i == 0 { Input } else { Act(i - 1) };
+        out.push((vec![input], vec![Act(i)]));
+        if slot < net.chosen.len() && net.chosen[slot] == i {
+            out.push((vec![Act(i)], vec![Partials(slot)]));
+            out.push((vec![Partials(slot)], vec![]));
+            slot += 1;
+        }
+    }
+    let mut slot = net.chosen.len();
+    for i in (0..depth).rev() {
+        if slot > 0 && net.chosen[slot - 1] == i {
+            slot -= 1;
+            let reads = if i + 1 != depth { vec![Act(i), Grad(i)] } else { vec![Act(i)] };
+            out.push((reads, vec![Grad(i)]));
+        }
+        let below = if i == 0 { InputGrad } else { Grad(i - 1) };
+        if matches!(net.stages[i], Stage::Conv { .. }) {
+            out.push((vec![Act(i), Grad(i)], vec![Grad(i)]));
+        }
+        out.push((vec![Grad(i)], vec![below]));
+    }
+    out.push((vec![InputGrad], vec![]));
+    out
 }
 
 impl Plan {
@@ -42,18 +97,49 @@ impl Plan {
             })
             .collect();
         let stage_channels: Vec<usize> = (0..depth).map(|i| net.channels(i)).collect();
-        let mut grad_slot = vec![0usize; depth];
-        for i in (0..depth.saturating_sub(1)).rev() {
-            grad_slot[i] = if stage_level[i] == stage_level[i + 1] { 1 - grad_slot[i + 1] } else { 0 };
+        let floats = |t: Tensor| -> usize {
+            match t {
+                Tensor::Input | Tensor::InputGrad => levels[0] * 3,
+                Tensor::Act(i) | Tensor::Grad(i) => levels[stage_level[i]] * stage_channels[i],
+                Tensor::Partials(s) => {
+                    let i = net.chosen[s];
+                    levels[stage_level[i]].div_ceil(GRAM_CHUNK as usize).max(1) * stage_channels[i] * stage_channels[i]
+                }
+            }
+        };
+
+        // Live ranges in pass order, then the greedy allocation.
+        let mut ranges: Vec<(Tensor, usize, usize)> = Vec::new();
+        for (p, (reads, writes)) in passes(net).iter().enumerate() {
+            for t in reads.iter().chain(writes) {
+                match ranges.iter_mut().find(|r| r.0 == *t) {
+                    Some(r) => r.2 = p,
+                    None => ranges.push((*t, p, p)),
+                }
+            }
         }
-        let input_grad_slot = if depth > 0 && stage_level[0] == 0 { 1 - grad_slot[0] } else { 0 };
-        let mut grad_slot_floats = vec![[0usize; 2]; need];
-        for i in 0..depth {
-            let s = &mut grad_slot_floats[stage_level[i]][grad_slot[i]];
-            *s = (*s).max(levels[stage_level[i]] * stage_channels[i]);
+        let mut shared: Vec<u64> = Vec::new();
+        let mut busy_until: Vec<usize> = Vec::new();
+        let mut tensors = Vec::with_capacity(ranges.len());
+        for &(t, first, last) in &ranges {
+            let bytes = floats(t) as u64 * 4;
+            let free: Vec<usize> = (0..shared.len()).filter(|&b| busy_until[b] < first).collect();
+            // The smallest free buffer that holds it, else the largest free one (grown), else a new one.
+            let pick = free.iter().copied().filter(|&b| shared[b] >= bytes).min_by_key(|&b| (shared[b], b)).or_else(|| {
+                free.iter().copied().max_by_key(|&b| (shared[b], std::cmp::Reverse(b)))
+            });
+            let b = match pick {
+                Some(b) => b,
+                None => {
+                    shared.push(0);
+                    busy_until.push(0);
+                    shared.len() - 1
+                }
+            };
+            shared[b] = shared[b].max(bytes);
+            busy_until[b] = last;
+            tensors.push((t, floats(t), b));
         }
-        let s = &mut grad_slot_floats[0][input_grad_slot];
-        *s = (*s).max(levels[0] * 3);
 
         let f = 4u64;
         let mut buffers: Vec<(String, u64)> = Vec::new();
@@ -70,22 +156,25 @@ impl Plan {
         }
         for (i, s) in net.stages[..depth].iter().enumerate() {
             if let Stage::Conv { conv, .. } = s {
-                buffers.push((format!("{} weights", net.names[i]), 2 * conv.forward.len() as u64 * f + conv.bias.len() as u64 * f));
+                buffers.push((format!("{} weights", net.names[i]), conv.forward.len() as u64 * f));
+                buffers.push((format!("{} bias", net.names[i]), conv.bias.len() as u64 * f));
             }
-            buffers.push((format!("{} activations", net.names[i]), (levels[stage_level[i]] * stage_channels[i]) as u64 * f));
         }
-        for (l, s) in grad_slot_floats.iter().enumerate() {
-            buffers.push((format!("level {l} gradient A"), s[0] as u64 * f));
-            buffers.push((format!("level {l} gradient B"), s[1] as u64 * f));
+        for (b, &bytes) in shared.iter().enumerate() {
+            let users: Vec<String> = tensors.iter().filter(|t| t.2 == b).map(|t| describe(net, t.0)).collect();
+            buffers.push((format!("shared buffer {b} ({})", users.join(", ")), bytes));
         }
-        buffers.push(("texels, Adam moments, gradient, network input".into(), 5 * (levels[0] * 3) as u64 * f));
+        for what in ["texels", "Adam m", "Adam v", "texel gradient"] {
+            buffers.push((what.into(), (levels[0] * 3) as u64 * f));
+        }
         for &i in &net.chosen {
-            let c = stage_channels[i];
-            let chunks = levels[stage_level[i]].div_ceil(GRAM_CHUNK as usize).max(1);
-            buffers.push((format!("{} Gram partials", net.names[i]), (chunks * c * c) as u64 * f));
-            buffers.push((format!("{} Gram, target, gradient", net.names[i]), 3 * (c * c) as u64 * f));
+            let c = stage_channels[i] as u64;
+            for what in ["Gram", "target", "Gram gradient"] {
+                buffers.push((format!("{} {what}", net.names[i]), c * c * f));
+            }
         }
-        Ok(Plan { levels, stage_level, stage_channels, grad_slot, input_grad_slot, grad_slot_floats, buffers })
+        buffers.push(("losses".into(), (net.chosen.len() as u64 * f).max(16)));
+        Ok(Plan { levels, stage_level, stage_channels, tensors, shared, buffers })
     }
 
     pub fn stage_level(&self, i: usize) -> usize {
@@ -98,25 +187,43 @@ impl Plan {
     pub fn stage_floats(&self, i: usize) -> usize {
         self.stage_count(i) * self.stage_channels[i]
     }
-    /// The estimate of the device memory the engine needs.
+    /// The shared buffer a transient tensor lives in.
+    pub fn buffer_of(&self, t: Tensor) -> usize {
+        self.tensors.iter().find(|x| x.0 == t).map(|x| x.2).expect("every tensor of a step is planned")
+    }
+    /// The estimate of the device memory the engine needs: the sum of its buffers' sizes.
     pub fn total_bytes(&self) -> u64 {
         self.buffers.iter().map(|b| b.1).sum()
     }
+    /// What the transient tensors would take with a buffer each (no sharing).
+    pub fn unshared_bytes(&self) -> u64 {
+        self.tensors.iter().map(|t| t.1 as u64 * 4).sum()
+    }
 
-    /// Refuse a plan the adapter cannot run, before allocating: every buffer must be bindable
-    /// whole (and its element indices fit the shaders' u32), and the total must not exceed
-    /// what the adapter can address.
+    /// Elements per part of a split buffer on an adapter with these limits: what one binding
+    /// (and one buffer) holds, a multiple of 64 elements.
+    pub fn part_elems(limits: &wgpu::Limits) -> u64 {
+        let bind = limits.max_storage_buffer_binding_size.min(limits.max_buffer_size);
+        (bind / 4 / 64 * 64).max(64)
+    }
+
+    /// Refuse a plan the adapter cannot run, before allocating: a buffer larger than one binding
+    /// is split into parts, but no more than [`MAX_PARTS`], and its element indices must fit
+    /// the shaders' u32.
     pub fn check(&self, limits: &wgpu::Limits, adapter: &str) -> Result<()> {
-        let bind = limits.max_storage_buffer_binding_size.min(limits.max_buffer_size).min(u32::MAX as u64 * 4);
+        let part = Self::part_elems(limits) * 4;
+        let most = (part * MAX_PARTS).min(u32::MAX as u64 * 4);
         let total = self.total_bytes();
-        if let Some((what, bytes)) = self.buffers.iter().max_by_key(|b| b.1).filter(|b| b.1 > bind) {
+        if let Some((what, bytes)) = self.buffers.iter().max_by_key(|b| b.1).filter(|b| b.1 > most) {
             return Err(Error::input(
                 "--engine",
                 format!(
-                    "texture too large for adapter {adapter}: the {what} buffer needs {:.0} MiB, the adapter binds at most {:.0} MiB \
-                     in one buffer (the GPU engine needs about {:.0} MiB in all; use a lower resolution or --engine cpu)",
+                    "texture too large for adapter {adapter}: the {what} buffer needs {:.0} MiB, the GPU engine splits a buffer \
+                     into at most {MAX_PARTS} bindings of {:.0} MiB ({:.0} MiB) on this adapter (the GPU engine needs about \
+                     {:.0} MiB in all; use a lower resolution or --engine cpu)",
                     *bytes as f64 / MIB,
-                    bind as f64 / MIB,
+                    part as f64 / MIB,
+                    most as f64 / MIB,
                     total as f64 / MIB
                 ),
             ));
@@ -134,5 +241,15 @@ impl Plan {
                 self.total_bytes() as f64 / MIB
             ),
         )
+    }
+}
+
+fn describe(net: &Network, t: Tensor) -> String {
+    match t {
+        Tensor::Input => "network input".into(),
+        Tensor::InputGrad => "input gradient".into(),
+        Tensor::Act(i) => net.names[i].clone(),
+        Tensor::Grad(i) => format!("d {}", net.names[i]),
+        Tensor::Partials(s) => format!("{} Gram partials", net.names[net.chosen[s]]),
     }
 }
