@@ -4,7 +4,9 @@
 # GPU_SIZES on the GPU engine, the CPU engine and PyTorch's dense 2D step at the same pixel count
 # (on cuda where torch sees a GPU), as ratios, and the GPU memory, with the card's name beside
 # every figure. On lavapipe: `make bench-gpu GPU_SIZES=64 GPU_STEPS=3` (correctness + timings).
-# See docs/gpu.md.
+# `make gpu-memory` (no GPU needed): the GPU engine's device memory for the bunny at
+# GPU_MEMORY_RES from its plan alone (the sum of the buffers it allocates), beside the layout
+# before buffers were shared. See docs/gpu.md.
 GPU_SIZES ?= 256 1024
 GPU_STEPS ?= 20
 GPU_CPU_STEPS ?= 2
@@ -14,3 +16,12 @@ bench-gpu: vulkan $(WEIGHTS) $$(SYNTH_VENV)/.torch-installed
 	$(CARGO) build --release --bins
 	GPU_SIZES="$(GPU_SIZES)" GPU_STEPS=$(GPU_STEPS) GPU_CPU_STEPS=$(GPU_CPU_STEPS) \
 	  benches/gpu.sh $(SYNTH_BIN) $(SYNTH_VENV)/bin/python $(WEIGHTS) $(CACHE)
+
+GPU_MEMORY_RES ?= 1024
+.PHONY: gpu-memory
+gpu-memory: build $(WEIGHTS)
+	@u=$$($(BIN)/unwrap $(ASSETS)/meshes/stanford-bunny.obj --resolution $(GPU_MEMORY_RES) --cache-dir $(CACHE)); \
+	obj=$$(python3 -c 'import json,sys; print(json.loads(sys.argv[1])["obj"])' "$$u"); \
+	p=$$($(BIN)/precompute "$$obj" --resolution $(GPU_MEMORY_RES) --levels 6 --cache-dir $(CACHE)); \
+	path=$$(python3 -c 'import json,sys; print(json.loads(sys.argv[1])["path"])' "$$p"); \
+	$(CARGO) bench -q --bench gpu_memory -- "$$path" $(WEIGHTS)

@@ -354,6 +354,25 @@ impl GpuEngine {
             let (n, c) = (plan.stage_count(i), net.channels(i));
             if slot > 0 && chosen[slot - 1] == i {
                 slot -= 1;
+                let act = match &net.stages[i] {
+                    Stage::Pool { level, channels } if plan::recomputed(net, i) => {
+                        // The same pass as the forward's, into the recomputed tensor's buffer.
+                        let again = of(Tensor::Recomputed(i));
+                        let input = if i == 0 { x0 } else { of(Tensor::Act(i - 1)) };
+                        let p = uniform(ctx, &[(n * channels) as u32, *channels as u32]);
+                        let pb = &pools[*level];
+                        backward.push(Pass::new(
+                            dev,
+                            &mut k,
+                            Op::PoolForward,
+                            &p,
+                            &[(1, input), (3, &pb[0]), (4, &pb[1]), (5, again)],
+                            pointwise(n * channels)?,
+                        )?);
+                        again
+                    }
+                    _ => act,
+                };
                 let p = uniform(ctx, &[n as u32, c as u32, c as u32, (i + 1 != depth) as u32]);
                 backward.push(Pass::new(dev, &mut k, Op::FeatureGrad, &p, &[(1, act), (2, &diffs[slot]), (3, gi)], tiles(n, c)?)?);
             }

@@ -7,9 +7,11 @@
 //! and its gradient, the Gram partials) is known in advance: from the pass that writes it to
 //! the last pass that reads it. Tensors whose live ranges do not overlap share one device
 //! buffer (greedy interval allocation in pass order, a free buffer of the best size first).
-//! With the default layer set every activation is read again by the backward (its Gram's
+//! With the default layer set every conv activation is read again by the backward (its Gram's
 //! gradient and its ReLU mask), so what this saves is mostly the gradients: each lands in the
-//! buffer of an activation the backward has finished with.
+//! buffer of an activation the backward has finished with. A chosen pool's output is not kept:
+//! the backward recomputes it (one cheap gather, the same bits) right before its Gram's
+//! gradient needs it, from the conv output before it, which is still live there.
 //!
 //! Everything that persists across steps (tables, weights, texels, Adam's moments, Grams and
 //! targets) has a buffer of its own.
@@ -34,6 +36,15 @@ pub enum Tensor {
     InputGrad,
     /// The split-K Gram partials of the chosen layer at this index of `chosen`.
     Partials(usize),
+    /// A chosen pool stage's output, recomputed in the backward (from the conv output before
+    /// it, still live there) for its Gram's gradient: a cheap gather instead of keeping it
+    /// through the whole forward and backward.
+    Recomputed(usize),
+}
+
+/// Whether the backward recomputes stage i's output instead of keeping it: chosen pools.
+pub fn recomputed(net: &Network, i: usize) -> bool {
+    matches!(net.stages[i], Stage::Pool { .. }) && net.chosen.contains(&i)
 }
 
 pub struct Plan {
@@ -68,7 +79,13 @@ fn passes(net: &Network) -> Vec<(Vec<Tensor>, Vec<Tensor>)> {
     for i in (0..depth).rev() {
         if slot > 0 && net.chosen[slot - 1] == i {
             slot -= 1;
-            let reads = if i + 1 != depth { vec![Act(i), Grad(i)] } else { vec![Act(i)] };
+            let act = if recomputed(net, i) {
+                out.push((vec![if i == 0 { Input } else { Act(i - 1) }], vec![Recomputed(i)]));
+                Recomputed(i)
+            } else {
+                Act(i)
+            };
+            let reads = if i + 1 != depth { vec![act, Grad(i)] } else { vec![act] };
             out.push((reads, vec![Grad(i)]));
         }
         let below = if i == 0 { InputGrad } else { Grad(i - 1) };
@@ -100,7 +117,7 @@ impl Plan {
         let floats = |t: Tensor| -> usize {
             match t {
                 Tensor::Input | Tensor::InputGrad => levels[0] * 3,
-                Tensor::Act(i) | Tensor::Grad(i) => levels[stage_level[i]] * stage_channels[i],
+                Tensor::Act(i) | Tensor::Grad(i) | Tensor::Recomputed(i) => levels[stage_level[i]] * stage_channels[i],
                 Tensor::Partials(s) => {
                     let i = net.chosen[s];
                     levels[stage_level[i]].div_ceil(GRAM_CHUNK as usize).max(1) * stage_channels[i] * stage_channels[i]
@@ -251,5 +268,6 @@ fn describe(net: &Network, t: Tensor) -> String {
         Tensor::Act(i) => net.names[i].clone(),
         Tensor::Grad(i) => format!("d {}", net.names[i]),
         Tensor::Partials(s) => format!("{} Gram partials", net.names[net.chosen[s]]),
+        Tensor::Recomputed(i) => format!("{} (recomputed)", net.names[i]),
     }
 }
