@@ -19,8 +19,12 @@ use std::collections::HashMap;
 use std::fmt::Write as _;
 
 const GEMM_CORE: &str = include_str!("../../../shaders/gemm_core.wgsl");
+const GEMM_NARROW: &str = include_str!("../../../shaders/gemm_narrow.wgsl");
 /// Output tile of the GEMM core (BM = BN in gemm_core.wgsl).
 pub const GEMM_TILE: u32 = 64;
+/// Output tile of the narrow GEMM core (gemm_narrow.wgsl): rows × columns. Products with at
+/// most `NARROW_TILE[1]` columns use it.
+pub const NARROW_TILE: [u32; 2] = [128, 4];
 /// Threads per workgroup of the point-wise passes.
 pub const POINTWISE_GROUP: u32 = 256;
 /// Rows per split-K chunk of a Gram matrix. Fixed (never derived from the hardware), so the
@@ -38,6 +42,8 @@ pub const MAX_PARTS: u64 = 48;
 pub enum Op {
     ConvForward,
     ConvBackward,
+    /// The same product on the narrow GEMM core (at most 4 output channels).
+    ConvBackwardNarrow,
     GramPartial,
     FeatureGrad,
     GramLoss,
@@ -50,21 +56,22 @@ pub enum Op {
 }
 
 impl Op {
-    /// (shader source, entry point, whether the GEMM core is appended).
-    fn source(self) -> (&'static str, &'static str, bool) {
+    /// (shader source, entry point, the GEMM core appended if any).
+    fn source(self) -> (&'static str, &'static str, Option<&'static str>) {
         let pw = include_str!("../../../shaders/pointwise.wgsl");
         match self {
-            Op::ConvForward => (include_str!("../../../shaders/conv_forward.wgsl"), "main", true),
-            Op::ConvBackward => (include_str!("../../../shaders/conv_backward.wgsl"), "main", true),
-            Op::GramPartial => (include_str!("../../../shaders/gram_partial.wgsl"), "main", true),
-            Op::FeatureGrad => (include_str!("../../../shaders/feature_grad.wgsl"), "main", true),
-            Op::GramLoss => (include_str!("../../../shaders/gram_loss.wgsl"), "main", false),
-            Op::Preprocess => (pw, "preprocess", false),
-            Op::PreprocessBackward => (pw, "preprocess_backward", false),
-            Op::PoolForward => (pw, "pool_forward", false),
-            Op::PoolBackward => (pw, "pool_backward", false),
-            Op::ReluMask => (pw, "relu_mask", false),
-            Op::Adam => (pw, "adam", false),
+            Op::ConvForward => (include_str!("../../../shaders/conv_forward.wgsl"), "main", Some(GEMM_CORE)),
+            Op::ConvBackward => (include_str!("../../../shaders/conv_backward.wgsl"), "main", Some(GEMM_CORE)),
+            Op::ConvBackwardNarrow => (include_str!("../../../shaders/conv_backward.wgsl"), "main", Some(GEMM_NARROW)),
+            Op::GramPartial => (include_str!("../../../shaders/gram_partial.wgsl"), "main", Some(GEMM_CORE)),
+            Op::FeatureGrad => (include_str!("../../../shaders/feature_grad.wgsl"), "main", Some(GEMM_CORE)),
+            Op::GramLoss => (include_str!("../../../shaders/gram_loss.wgsl"), "main", None),
+            Op::Preprocess => (pw, "preprocess", None),
+            Op::PreprocessBackward => (pw, "preprocess_backward", None),
+            Op::PoolForward => (pw, "pool_forward", None),
+            Op::PoolBackward => (pw, "pool_backward", None),
+            Op::ReluMask => (pw, "relu_mask", None),
+            Op::Adam => (pw, "adam", None),
         }
     }
 }
@@ -173,9 +180,9 @@ impl Kernels {
         let (prefix, entry, gemm) = op.source();
         let parts: HashMap<u32, u32> = key.iter().copied().collect();
         let mut source = expand(prefix, &parts, self.part_elems);
-        if gemm {
+        if let Some(core) = gemm {
             source.push('\n');
-            source.push_str(GEMM_CORE);
+            source.push_str(core);
         }
         let label = format!("{op:?}");
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);

@@ -25,7 +25,7 @@ use super::{Engine, Loss, Objective};
 use crate::error::{Error, Result};
 use crate::tables::{SurfaceTables, TAPS};
 use crate::weights::Preprocessing;
-use kernels::{grid, Kernels, Op, Pass, Split, GEMM_TILE, GRAM_CHUNK, POINTWISE_GROUP};
+use kernels::{grid, Kernels, Op, Pass, Split, GEMM_TILE, GRAM_CHUNK, NARROW_TILE, POINTWISE_GROUP};
 use plan::{Plan, Tensor};
 use wgpu::util::DeviceExt;
 
@@ -386,13 +386,22 @@ impl GpuEngine {
                     let p = uniform(ctx, &[n as u32, cin as u32, (TAPS * cout) as u32, cout as u32, t.corners as u32, t.tap_weight.is_some() as u32]);
                     let (w, _) = weights[i].as_ref().expect("a conv has weights");
                     let lb = &lv[*level];
+                    // The first conv's gradient has the 3 colour channels: the narrow core
+                    // (the same bits) instead of a 64-wide tile that is 95 % padding.
+                    let (op, groups) = if cin <= NARROW_TILE[1] as usize {
+                        let count = n.div_ceil(NARROW_TILE[0] as usize) * cin.div_ceil(NARROW_TILE[1] as usize);
+                        let g = grid(count as u64, max_dim)?;
+                        (Op::ConvBackwardNarrow, [g[0], g[1], 1])
+                    } else {
+                        (Op::ConvBackward, tiles(n, cin)?)
+                    };
                     backward.push(Pass::new(
                         dev,
                         &mut k,
-                        Op::ConvBackward,
+                        op,
                         &p,
                         &[(1, gi), (2, &lb.bt_offsets), (3, &lb.bt_slots), (4, &lb.tap_weight), (5, w), (6, below)],
-                        tiles(n, cin)?,
+                        groups,
                     )?);
                 }
                 Stage::Pool { level, channels } => {
