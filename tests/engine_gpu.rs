@@ -202,7 +202,22 @@ fn repeatable_and_fifty_steps_follow_the_cpu_curve() {
         assert!(r <= 0.01, "step {i}: GPU loss {a} vs CPU {b}");
     }
     assert!(sg.losses[steps - 1] < 0.5 * sg.losses[0], "the loss must fall: {:?}", sg.losses);
-    eprintln!("{steps} steps: worst loss-curve rel {worst:.2e}; final GPU {:.6e} CPU {:.6e}", sg.losses[steps - 1], sc.losses[steps - 1]);
+    // Adam on the host with the GPU engine's gradients follows the on-device run bit for bit
+    // (first 5 steps): the gap to the CPU curve comes from the gradients, not the update.
+    let mut sh = fresh();
+    surftex::synth::optimize(&mut gpu, &targets, &mut sh, 5, 0.1, &[], |_| Ok(())).unwrap();
+    assert_eq!(sh.losses, sg.losses[..5], "on-device Adam differs from the host's");
+    // The same CPU run from texels moved by one ulp (away from the clamp box's ends): a
+    // one-time last-bit difference is not what grows to the GPU/CPU gap (docs/gpu.md).
+    let nudged: Vec<f32> = x.iter().map(|&v| if v < 0.5 { f32::from_bits(v.to_bits() + 1) } else { f32::from_bits(v.to_bits() - 1) }).collect();
+    let mut sn = Checkpoint::fresh(nudged, String::new());
+    surftex::synth::optimize(&mut cpu, &targets, &mut sn, steps, 0.1, &[], |_| Ok(())).unwrap();
+    let self_gap = sn.losses.iter().zip(&sc.losses).map(|(a, b)| (a - b).abs() / b).fold(0.0f64, f64::max);
+    eprintln!(
+        "{steps} steps: worst loss-curve rel {worst:.2e}; final GPU {:.6e} CPU {:.6e}; CPU vs CPU from texels 1 ulp apart: worst rel {self_gap:.2e}",
+        sg.losses[steps - 1],
+        sc.losses[steps - 1]
+    );
     // The whole run repeats bit for bit (texels and Adam state).
     let again = curve(&mut gpu);
     assert_eq!(again.texels, sg.texels);
