@@ -4,9 +4,11 @@
 //! - [`context`]: adapter choice (never a CPU adapter for `auto`) and the device.
 //! - [`kernels`]: the pipelines; one tiled GEMM core serves the convolutions (implicit GEMM:
 //!   the 3×3 surface gather happens while the A tile is loaded), the split-K Grams and the
-//!   feature gradients.
+//!   feature gradients, a narrow core the 3-channel first conv's backward. Buffers larger than
+//!   one binding are split into parts the shaders address through generated accessors.
 //! - [`plan`]: every buffer of a step, sized and checked against the adapter's limits before
-//!   anything is allocated (the memory estimate).
+//!   anything is allocated (the memory estimate), and which transient tensors share a buffer
+//!   (live ranges over the step's fixed pass sequence).
 //!
 //! Everything is allocated and every bind group made once, in [`GpuEngine::new`]; a step is
 //! one command buffer (forward, Grams, loss, backward, Adam) and reads back only the per-layer
