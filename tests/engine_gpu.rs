@@ -121,6 +121,14 @@ fn oversized_plan_is_split_or_refused_with_the_memory_it_needs() {
     // The transient tensors share buffers: less than one buffer each, never less than the
     // largest two that are live together (an activation and the gradient below it).
     assert!(plan.shared.iter().sum::<u64>() < plan.unshared_bytes(), "{:?}", plan.shared);
+    // Tensors in one buffer are never live in the same pass, and each fits its buffer.
+    for (a, ta) in plan.tensors.iter().enumerate() {
+        assert!(ta.1 as u64 * 4 <= plan.shared[ta.2], "{:?} does not fit its buffer", ta.0);
+        for (b, tb) in plan.tensors.iter().enumerate().skip(a + 1) {
+            let (la, lb) = (plan.live[a], plan.live[b]);
+            assert!(ta.2 != tb.2 || la.1 < lb.0 || lb.1 < la.0, "{:?} {la:?} and {:?} {lb:?} share a buffer while both live", ta.0, tb.0);
+        }
+    }
 }
 
 /// With the engine's binding limit lowered (12 KiB), the tables, activations, gradients and

@@ -53,6 +53,8 @@ pub struct Plan {
     stage_channels: Vec<usize>,
     /// Every transient tensor: (which, floats, physical buffer).
     pub tensors: Vec<(Tensor, usize, usize)>,
+    /// Each tensor's live range (first and last pass of a step), in the order of `tensors`.
+    pub live: Vec<(usize, usize)>,
     /// Bytes of each physical buffer the transient tensors share.
     pub shared: Vec<u64>,
     /// Every buffer the engine allocates: (what, bytes).
@@ -138,6 +140,7 @@ impl Plan {
         let mut shared: Vec<u64> = Vec::new();
         let mut busy_until: Vec<usize> = Vec::new();
         let mut tensors = Vec::with_capacity(ranges.len());
+        let live: Vec<(usize, usize)> = ranges.iter().map(|r| (r.1, r.2)).collect();
         for &(t, first, last) in &ranges {
             let bytes = floats(t) as u64 * 4;
             let free: Vec<usize> = (0..shared.len()).filter(|&b| busy_until[b] < first).collect();
@@ -191,7 +194,7 @@ impl Plan {
             }
         }
         buffers.push(("losses".into(), (net.chosen.len() as u64 * f).max(16)));
-        Ok(Plan { levels, stage_level, stage_channels, tensors, shared, buffers })
+        Ok(Plan { levels, stage_level, stage_channels, tensors, live, shared, buffers })
     }
 
     pub fn stage_level(&self, i: usize) -> usize {
