@@ -20,12 +20,15 @@ impl Gram {
     /// Gram of features `f` (`n × c` row-major).
     pub fn of(f: &[f32], n: usize, c: usize) -> Gram {
         let chunks = n.div_ceil(CHUNK).max(1);
+        // Deep levels have one chunk: cut its columns too, or one worker does it alone (and
+        // compute only the upper triangle).
+        let blocks = gemm::col_blocks(chunks, c);
         let partials: Vec<Vec<f32>> = (0..chunks)
             .into_par_iter()
             .map(|k| {
                 let (r0, r1) = (k * CHUNK, ((k + 1) * CHUNK).min(n));
                 let mut g = vec![0.0f32; c * c];
-                gemm::gram(c, r1 - r0, &f[r0 * c..r1 * c], &mut g);
+                gemm::gram_sym(c, r1 - r0, &f[r0 * c..r1 * c], &mut g, blocks);
                 g
             })
             .collect();
@@ -52,8 +55,9 @@ pub fn add_gradient(f: &[f32], n: usize, c: usize, g: &Gram, t: &Gram, scale: f6
     let coef = 4.0 * scale / ((c * c) as f64 * n.max(1) as f64);
     let d: Vec<f32> = g.data.iter().zip(&t.data).map(|(a, b)| ((a - b) as f64 * coef) as f32).collect();
     let rows = 1024;
+    let blocks = gemm::col_blocks(n.div_ceil(rows), c);
     df[..n * c].par_chunks_mut(rows * c).zip(f[..n * c].par_chunks(rows * c)).for_each(|(dst, src)| {
         let m = src.len() / c;
-        gemm::matmul(m, c, c, src, &d, dst, true);
+        gemm::matmul_col_blocks(m, c, c, src, &d, dst, true, blocks);
     });
 }
