@@ -10,7 +10,7 @@
 //! result is bit-identical whatever the thread count.
 
 use super::domain::Domain;
-use super::gemm::matmul;
+use super::gemm::{col_blocks, matmul_col_blocks};
 use super::gram::{add_gradient, Gram};
 use super::network::{preprocess, preprocess_backward, Network, PackedConv, Stage};
 use super::{content, Engine, Loss, Objective};
@@ -43,6 +43,23 @@ struct Buffers(Mutex<Vec<Vec<f32>>>, Mutex<(usize, usize)>);
 impl Buffers {
     /// A zeroed buffer of `len` floats, reusing the smallest pooled one that fits.
     fn take(&self, len: usize) -> Vec<f32> {
+        let mut v = self.take_raw(len);
+        v.clear();
+        v.resize(len, 0.0);
+        v
+    }
+    /// A buffer of `len` floats for a caller that overwrites every element before reading
+    /// any: a reused one keeps its old (finite) values instead of being zeroed, which saves a
+    /// pass over every activation and gradient of a step.
+    fn take_overwritten(&self, len: usize) -> Vec<f32> {
+        let mut v = self.take_raw(len);
+        v.truncate(len);
+        v.resize(len, 0.0);
+        v
+    }
+    /// The smallest pooled buffer of capacity `len` or more (contents as left), else an empty
+    /// one; counted as handed out.
+    fn take_raw(&self, len: usize) -> Vec<f32> {
         {
             let mut c = self.1.lock().unwrap_or_else(|e| e.into_inner());
             c.0 += len;
@@ -51,13 +68,8 @@ impl Buffers {
         let mut pool = self.0.lock().unwrap_or_else(|e| e.into_inner());
         let best = (0..pool.len()).filter(|&i| pool[i].capacity() >= len).min_by_key(|&i| pool[i].capacity());
         match best {
-            Some(i) => {
-                let mut v = pool.swap_remove(i);
-                v.clear();
-                v.resize(len, 0.0);
-                v
-            }
-            None => vec![0.0; len],
+            Some(i) => pool.swap_remove(i),
+            None => Vec::with_capacity(len),
         }
     }
     /// Keep `v` for reuse, unless it is big: big buffers go back to the system, so that the
@@ -213,7 +225,7 @@ impl<'a> CpuEngine<'a> {
         if rgb.len() != n0 * 3 {
             return Err(Error::Internal(format!("input has {} values, domain needs {}", rgb.len(), n0 * 3)));
         }
-        let mut x = self.buffers.take(n0 * 3);
+        let mut x = self.buffers.take_overwritten(n0 * 3);
         preprocess(self.net.preprocessing, rgb, &mut x);
         let mut acts: Vec<Vec<f32>> = Vec::new();
         let mut grams = Vec::with_capacity(self.net.chosen.len());
@@ -224,7 +236,7 @@ impl<'a> CpuEngine<'a> {
             let out = match stage {
                 Stage::Conv { level, conv } => self.conv_forward(*level, input, conv),
                 Stage::Pool { level, channels } => {
-                    let mut y = self.buffers.take(self.domain.count(level + 1) * channels);
+                    let mut y = self.buffers.take_overwritten(self.domain.count(level + 1) * channels);
                     self.domain.pool_forward(*level, input, *channels, &mut y);
                     y
                 }
@@ -274,7 +286,8 @@ impl<'a> CpuEngine<'a> {
         let n = self.domain.count(level);
         let k = TAPS * cin;
         let rows = tile_rows(k);
-        let mut y = self.buffers.take(n * cout);
+        let blocks = col_blocks(n.div_ceil(rows), cout);
+        let mut y = self.buffers.take_overwritten(n * cout);
         y.par_chunks_mut(rows * cout).enumerate().for_each_init(Vec::new, |scratch: &mut Vec<f32>, (ti, yc)| {
             let m = yc.len() / cout;
             if scratch.len() < m * k {
@@ -285,7 +298,7 @@ impl<'a> CpuEngine<'a> {
             for row in yc.chunks_exact_mut(cout) {
                 row.copy_from_slice(&conv.bias);
             }
-            matmul(m, cout, k, a, &conv.forward, yc, true);
+            matmul_col_blocks(m, cout, k, a, &conv.forward, yc, true, blocks);
             for v in yc.iter_mut() {
                 *v = v.max(0.0);
             }
@@ -299,7 +312,8 @@ impl<'a> CpuEngine<'a> {
         let n = self.domain.count(level);
         let k = TAPS * cout;
         let rows = tile_rows(k);
-        let mut dx = self.buffers.take(n * cin);
+        let blocks = col_blocks(n.div_ceil(rows), cin);
+        let mut dx = self.buffers.take_overwritten(n * cin);
         dx.par_chunks_mut(rows * cin).enumerate().for_each_init(Vec::new, |scratch: &mut Vec<f32>, (ti, dc)| {
             let m = dc.len() / cin;
             if scratch.len() < m * k {
@@ -307,7 +321,7 @@ impl<'a> CpuEngine<'a> {
             }
             let b = &mut scratch[..m * k];
             self.domain.gather_backward(level, dz, cout, ti * rows, b);
-            matmul(m, cin, k, b, &conv.backward, dc, false);
+            matmul_col_blocks(m, cin, k, b, &conv.backward, dc, false, blocks);
         });
         dx
     }
@@ -383,9 +397,11 @@ impl Engine for CpuEngine<'_> {
             }
             g = Some(match stage {
                 Stage::Conv { level, conv } => {
-                    gi.par_iter_mut().zip(f.par_iter()).for_each(|(d, &y)| {
-                        if y <= 0.0 {
-                            *d = 0.0;
+                    // In chunks, so that the mask is a vectorized select rather than a
+                    // rayon split per element.
+                    gi.par_chunks_mut(1 << 14).zip(f.par_chunks(1 << 14)).for_each(|(d, y)| {
+                        for (d, &y) in d.iter_mut().zip(y) {
+                            *d = if y <= 0.0 { 0.0 } else { *d };
                         }
                     });
                     self.buffers.give(f);
@@ -395,7 +411,7 @@ impl Engine for CpuEngine<'_> {
                 }
                 Stage::Pool { level, channels } => {
                     self.buffers.give(f);
-                    let mut dx = self.buffers.take(self.domain.count(*level) * channels);
+                    let mut dx = self.buffers.take_overwritten(self.domain.count(*level) * channels);
                     self.domain.pool_backward(*level, &gi, *channels, &mut dx);
                     self.buffers.give(gi);
                     dx
