@@ -19,10 +19,12 @@ use crate::tables::TAPS;
 use rayon::prelude::*;
 use std::sync::Mutex;
 
-/// Rows per tile for a gathered row of `k` floats: about 4 MB of scratch, between 64 and 1024
-/// rows (a multiple of 16). Depends only on `k`, never on the thread count.
+/// Rows per tile for a gathered row of `k` floats: about 8 MB of scratch, between 64 and 1024
+/// rows (a multiple of 16). Depends only on `k`, never on the thread count. Every tile's GEMM
+/// packs the weights again (the `gemm` crate takes no pre-packed operand), so at deep levels,
+/// where `k` is 2304–4608, taller tiles pay for their scratch: half the repacking of 4 MB.
 fn tile_rows(k: usize) -> usize {
-    ((1usize << 20) / k.max(1)).clamp(64, 1024) / 16 * 16
+    ((1usize << 21) / k.max(1)).clamp(64, 1024) / 16 * 16
 }
 
 /// Largest buffer the pool keeps (16 MB: every buffer at 256², only the small deep ones at

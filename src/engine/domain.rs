@@ -121,30 +121,44 @@ impl Domain<'_> {
             Domain::Surface(t) => {
                 let lv = &t.levels[level];
                 let k = lv.corners;
-                out.fill(0.0);
                 for r in 0..rows {
                     let s = r0 + r;
                     let orow = &mut out[r * TAPS * c..(r + 1) * TAPS * c];
                     let slots = &lv.back_slots[lv.back_offsets[s] as usize..lv.back_offsets[s + 1] as usize];
+                    // A tap's first contribution is written, later ones added, taps that no
+                    // slot reaches zeroed: no separate zero-fill pass over the tile. The sum
+                    // is the same, in the same (slot) order, as 0 + v₁ + v₂ + …
+                    let mut written = [false; TAPS];
                     for &slot in slots {
                         let slot = slot as usize;
                         let target = slot / (TAPS * k);
                         let tap = (slot / k) % TAPS;
                         let src = &dz[target * c..(target + 1) * c];
                         let dst = &mut orow[tap * c..(tap + 1) * c];
-                        match lv.tap_weight {
-                            None => {
+                        let first = !std::mem::replace(&mut written[tap], true);
+                        match (lv.tap_weight, first) {
+                            (None, true) => dst.copy_from_slice(src),
+                            (None, false) => {
                                 for (d, v) in dst.iter_mut().zip(src) {
                                     *d += v;
                                 }
                             }
-                            Some(w) => {
+                            (Some(w), true) => {
+                                let wt = w[slot];
+                                for (d, v) in dst.iter_mut().zip(src) {
+                                    *d = wt * v;
+                                }
+                            }
+                            (Some(w), false) => {
                                 let wt = w[slot];
                                 for (d, v) in dst.iter_mut().zip(src) {
                                     *d += wt * v;
                                 }
                             }
                         }
+                    }
+                    for (tap, _) in written.iter().enumerate().filter(|(_, &w)| !w) {
+                        orow[tap * c..(tap + 1) * c].fill(0.0);
                     }
                 }
             }
