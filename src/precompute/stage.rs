@@ -98,6 +98,9 @@ pub fn run(req: &Options, progress: &dyn Progress) -> Result<Outcome> {
             Error::Internal(m) => Error::input(&inp.obj, m),
             e => e,
         })?;
+        for line in tangent_notes(&c.tangent_report) {
+            progress.note(&line);
+        }
         let t = Instant::now();
         file::write(&path, &key, &inp.upstream_key, &params, &c)?;
         let phases: Vec<String> = c.timings.iter().map(|(n, s)| format!("{n} {s:.2}")).collect();
@@ -137,4 +140,17 @@ impl crate::stage::Outcome for Outcome {
             "seconds": self.seconds,
         })
     }
+}
+
+/// What the smooth field's report (also kept in the file's meta) says the user should know: where
+/// the solve fell back to the vertex rule.
+fn tangent_notes(report: &serde_json::Value) -> Vec<String> {
+    let mut notes = Vec::new();
+    if let Some(why) = report.get("fallback").and_then(|v| v.as_str()) {
+        notes.push(format!("precompute: smooth tangents: {why}"));
+    }
+    if let Some(n) = report.get("fallback_components").and_then(|v| v.as_u64()).filter(|&n| n > 0) {
+        notes.push(format!("precompute: smooth tangents: {n} component(s) without area or with a non-finite solve use the vertex rule"));
+    }
+    notes
 }

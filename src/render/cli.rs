@@ -30,8 +30,8 @@ pub struct Args {
     /// Camera elevation above the horizon, degrees.
     #[arg(long, default_value_t = 20.0, allow_hyphen_values = true)]
     pub elevation: f32,
-    #[arg(long, value_enum, default_value_t = Lighting::Lambert)]
-    pub lighting: Lighting,
+    #[arg(long, value_enum, default_value_t = LightingArg::Lambert)]
+    pub lighting: LightingArg,
     /// Background colour: RRGGBB (hex, optional #) or R,G,B (0-255).
     #[arg(long, default_value = "ffffff")]
     pub background: String,
@@ -70,7 +70,7 @@ pub fn request(args: Args) -> Result<stage::Request> {
         views: args.views,
         size: args.size,
         elevation_deg: args.elevation,
-        lighting: args.lighting,
+        lighting: args.lighting.into(),
         background: parse_background(&args.background)?,
         supersample: args.supersample,
     };
@@ -79,4 +79,22 @@ pub fn request(args: Args) -> Result<stage::Request> {
 
 pub fn main(args: Args) -> Result<Outcome> {
     stage::run(&request(args)?, &crate::cli::Terminal::notes())
+}
+
+/// `--lighting`'s values (the library's [`Lighting`] knows no clap).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum LightingArg {
+    /// The texture colour as is: what the atlas holds, judged without shading.
+    Unlit,
+    /// Diffuse headlight plus ambient: the shape reads, the texture stays recognizable.
+    Lambert,
+}
+
+impl From<LightingArg> for Lighting {
+    fn from(a: LightingArg) -> Self {
+        match a {
+            LightingArg::Unlit => Lighting::Unlit,
+            LightingArg::Lambert => Lighting::Lambert,
+        }
+    }
 }

@@ -25,7 +25,7 @@ pub use gpu::Gpu;
 pub use scene::Scene;
 
 /// Shading of the views.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Lighting {
     /// The texture colour as is: what the atlas holds, judged without shading.

@@ -33,6 +33,8 @@ pub struct Scene {
     pub base_color: [f32; 3],
     /// Texture wrapping along u and v (the glTF sampler's; repeat otherwise).
     pub wrap: [Wrap; 2],
+    /// What the reader noticed and the user should hear (`<file>: <note>`); the stage tells them.
+    pub notes: Vec<String>,
 }
 
 /// How texture coordinates outside [0,1] are mapped.
@@ -116,9 +118,6 @@ pub fn gltf_from_bytes(bytes: &[u8], path: &Path, base: Option<&Path>) -> Result
         Ok(r) => r?,
         Err(_) => return Err(Error::input(path, "malformed glTF file (the parser gave up)")),
     };
-    for note in &g.notes {
-        eprintln!("render: {}: {note}", path.display());
-    }
     let raw = &g.raw;
     let has_uvs = !raw.uv_triangles.is_empty();
     let f = g.base_colour.factor;
@@ -127,6 +126,7 @@ pub fn gltf_from_bytes(bytes: &[u8], path: &Path, base: Option<&Path>) -> Result
         has_uvs,
         texture: g.base_colour.image.clone(),
         wrap: [g.base_colour.wrap[0].into(), g.base_colour.wrap[1].into()],
+        notes: g.notes.iter().map(|n| format!("{}: {n}", path.display())).collect(),
         ..Default::default()
     };
     // One vertex per corner; fill_missing_normals then merges equal (position, normal, uv).

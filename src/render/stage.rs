@@ -77,7 +77,9 @@ pub fn load_input(path: &Path) -> Result<Scene> {
 }
 
 /// A texture argument: an image file, a synth output directory, or a GLB/glTF's embedded one.
-pub fn load_texture(path: &Path) -> Result<RgbaImage> {
+/// The texture of `path` (an image, a GLB/glTF's base colour, or an output directory's
+/// texture.png or mesh.glb); what the glTF reader noticed goes to `progress`.
+pub fn load_texture(path: &Path, progress: &dyn Progress) -> Result<RgbaImage> {
     if path.is_dir() {
         let png = path.join("texture.png");
         if png.is_file() {
@@ -85,15 +87,24 @@ pub fn load_texture(path: &Path) -> Result<RgbaImage> {
         }
         let glb = path.join("mesh.glb");
         if glb.is_file() {
-            return load_texture(&glb);
+            return load_texture(&glb, progress);
         }
         return Err(Error::input(path, "directory has neither texture.png nor mesh.glb"));
     }
     match extension(path).as_str() {
-        "glb" | "gltf" => scene::load_gltf(path)?
-            .texture
-            .ok_or_else(|| Error::input(path, "has no base-colour texture")),
+        "glb" | "gltf" => {
+            let scene = scene::load_gltf(path)?;
+            tell_notes(&scene, progress);
+            scene.texture.ok_or_else(|| Error::input(path, "has no base-colour texture"))
+        }
         _ => load_image(path),
+    }
+}
+
+/// The reader's notes about a loaded scene, as status lines.
+fn tell_notes(scene: &Scene, progress: &dyn Progress) {
+    for note in &scene.notes {
+        progress.note(&format!("render: {note}"));
     }
 }
 
@@ -137,12 +148,13 @@ pub fn run(args: &Request, progress: &dyn Progress) -> Result<Outcome> {
         (None, None) => return Err(Error::input("render", "no INPUT mesh given")),
     };
     let scene = load_input(&input)?;
+    tell_notes(&scene, progress);
     let mut textures: Vec<(String, RgbaImage)> = Vec::new();
     for t in &args.compare {
-        textures.push((t.display().to_string(), load_texture(t)?));
+        textures.push((t.display().to_string(), load_texture(t, progress)?));
     }
     let own = match &args.texture {
-        Some(t) => Some(load_texture(t)?),
+        Some(t) => Some(load_texture(t, progress)?),
         None => scene.texture.clone(),
     };
     if args.compare.is_empty() {

@@ -93,8 +93,29 @@ pub struct Args {
     pub ao_rays: usize,
     /// Engine: auto (the GPU on a hardware adapter, else the CPU), cpu, or gpu (any adapter,
     /// lavapipe included).
-    #[arg(long, value_enum, default_value_t = super::engine_choice::EngineChoice::Auto)]
-    pub engine: super::engine_choice::EngineChoice,
+    #[arg(long, value_enum, default_value_t = EngineArg::Auto)]
+    pub engine: EngineArg,
+}
+
+/// `--engine`'s values (the library's [`super::engine_choice::EngineChoice`] knows no clap).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum EngineArg {
+    /// The GPU engine on a hardware adapter, else the CPU engine.
+    Auto,
+    /// The native CPU engine.
+    Cpu,
+    /// The GPU engine on any adapter (hardware preferred, lavapipe accepted).
+    Gpu,
+}
+
+impl From<EngineArg> for super::engine_choice::EngineChoice {
+    fn from(a: EngineArg) -> Self {
+        match a {
+            EngineArg::Auto => Self::Auto,
+            EngineArg::Cpu => Self::Cpu,
+            EngineArg::Gpu => Self::Gpu,
+        }
+    }
 }
 
 /// The progress bar's template.
@@ -165,7 +186,7 @@ pub fn main(args: Args) -> Result<super::Outcome> {
         weight: args.content_weight,
         layers: args.content_layers.split(',').map(|x| x.trim().to_string()).filter(|x| !x.is_empty()).collect(),
     });
-    opts.engine = args.engine;
+    opts.engine = args.engine.into();
     if args.quiet {
         run_with(&opts, &crate::stage::Silent)
     } else {

@@ -2,15 +2,16 @@
 //!
 //! `auto` takes the GPU engine only on a hardware adapter (a CPU rasterizer such as lavapipe
 //! is slower than the native CPU engine) and falls back to the CPU engine, saying why on
-//! stderr, when the GPU engine cannot be built there. `gpu` takes any adapter, lavapipe
+//! the run's progress, when the GPU engine cannot be built there. `gpu` takes any adapter, lavapipe
 //! included, and is an input error (exit 2) when there is none or the texture does not fit.
 
 use crate::engine::gpu::{AdapterPolicy, GpuContext, GpuEngine};
 use crate::engine::Network;
 use crate::error::{Error, Result};
+use crate::stage::Progress;
 use crate::tables::SurfaceTables;
 
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum EngineChoice {
     /// The GPU engine on a hardware adapter, else the CPU engine.
     #[default]
@@ -23,7 +24,7 @@ pub enum EngineChoice {
 
 /// The device the choice asks for, decided once per run (None: the CPU engine). `gpu` without
 /// an adapter is an input error; `auto` without a hardware adapter is the CPU engine.
-pub fn context(choice: EngineChoice) -> Result<Option<GpuContext>> {
+pub fn context(choice: EngineChoice, progress: &dyn Progress) -> Result<Option<GpuContext>> {
     match choice {
         EngineChoice::Cpu => Ok(None),
         EngineChoice::Gpu => Ok(Some(GpuContext::new(AdapterPolicy::Any)?.ok_or_else(|| {
@@ -36,7 +37,7 @@ pub fn context(choice: EngineChoice) -> Result<Option<GpuContext>> {
         EngineChoice::Auto => match GpuContext::new(AdapterPolicy::HardwareOnly) {
             Ok(ctx) => Ok(ctx),
             Err(e) => {
-                eprintln!("synth: no GPU device ({e}); using the CPU engine");
+                progress.note(&format!("synth: no GPU device ({e}); using the CPU engine"));
                 Ok(None)
             }
         },
@@ -44,13 +45,13 @@ pub fn context(choice: EngineChoice) -> Result<Option<GpuContext>> {
 }
 
 /// The GPU engine for one set of tables on `ctx`, or None for the CPU engine (no context, or
-/// `auto` on a device where the GPU engine cannot be built, which it says on stderr).
-pub fn gpu_engine(choice: EngineChoice, ctx: Option<&GpuContext>, net: &Network, tables: &SurfaceTables) -> Result<Option<GpuEngine>> {
+/// `auto` on a device where the GPU engine cannot be built, which it tells `progress`).
+pub fn gpu_engine(choice: EngineChoice, ctx: Option<&GpuContext>, net: &Network, tables: &SurfaceTables, progress: &dyn Progress) -> Result<Option<GpuEngine>> {
     let Some(ctx) = ctx else { return Ok(None) };
     match GpuEngine::new(ctx, net, tables) {
         Ok(g) => Ok(Some(g)),
         Err(e) if choice == EngineChoice::Auto => {
-            eprintln!("synth: GPU engine unavailable on {} ({e}); using the CPU engine", ctx.adapter_name());
+            progress.note(&format!("synth: GPU engine unavailable on {} ({e}); using the CPU engine", ctx.adapter_name()));
             Ok(None)
         }
         Err(e) => Err(e),

@@ -344,7 +344,7 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
     if plan.len() > 1 {
         let root = pyramid::cache_root_of(&opts.precompute, opts.cache_dir.as_deref());
         for &r in &plan.resolutions[..plan.len() - 1] {
-            pres.push(Precompute::open(&pyramid::tables_at(&pre, r, &root)?)?);
+            pres.push(Precompute::open(&pyramid::tables_at(&pre, r, &root, progress)?)?);
         }
     }
     pres.push(pre);
@@ -421,7 +421,7 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
     };
     // After every input check: probing the device loads the Vulkan drivers, which may print
     // their own lines on stderr.
-    let gpu_ctx = engine_choice::context(engine_pick)?;
+    let gpu_ctx = engine_choice::context(engine_pick, progress)?;
     let created_out = !opts.out.exists();
     std::fs::create_dir_all(&opts.out).map_err(|e| Error::io(&opts.out, e))?;
 
@@ -437,7 +437,7 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
     loop {
         let k = state.scale;
         let tables_k = pres[k].tables();
-        engine = match engine_choice::gpu_engine(engine_pick, gpu_ctx.as_ref(), &net, &tables_k)? {
+        engine = match engine_choice::gpu_engine(engine_pick, gpu_ctx.as_ref(), &net, &tables_k, progress)? {
             Some(g) => engine_choice::Built::Gpu(g),
             None => engine_choice::Built::Cpu(CpuEngine::new(&net, Domain::Surface(tables_k.clone()))?),
         };

@@ -151,9 +151,9 @@ pub fn params_of(pre: &Precompute) -> Params {
 
 /// The tables of the same unwrapped mesh at `resolution`², from the cache entry precompute
 /// would use (same upstream key, same parameters but the resolution), computed with the
-/// library's precompute (from the mesh the tables file stores) when missing, and said so on
-/// stderr. Returns the file's path.
-pub fn tables_at(pre: &Precompute, resolution: u32, cache_root: &Path) -> Result<PathBuf> {
+/// library's precompute (from the mesh the tables file stores) when missing, saying so to
+/// `progress`. Returns the file's path.
+pub fn tables_at(pre: &Precompute, resolution: u32, cache_root: &Path, progress: &dyn crate::stage::Progress) -> Result<PathBuf> {
     let h = pre.header();
     let own = params_of(pre);
     // The file must be one precompute keyed: then the same rule gives the other resolutions'
@@ -174,17 +174,17 @@ pub fn tables_at(pre: &Precompute, resolution: u32, cache_root: &Path) -> Result
     if entry.has_all(&[FILE_NAME]) {
         match Precompute::open(&path) {
             Ok(_) => return Ok(path),
-            Err(e) => eprintln!("synth: {e}; recomputing"),
+            Err(e) => progress.note(&format!("synth: {e}; recomputing")),
         }
     }
-    eprintln!("synth: computing the {resolution}x{resolution} tables of the same mesh (cached as {})", path.display());
+    progress.note(&format!("synth: computing the {resolution}x{resolution} tables of the same mesh (cached as {})", path.display()));
     let t = std::time::Instant::now();
     let c = precompute::compute(&pre.mesh(), &params).map_err(|e| match e {
         Error::Internal(m) => Error::input(pre.path(), m),
         e => e,
     })?;
     precompute::file::write(&path, &key, &h.upstream, &params, &c)?;
-    eprintln!("synth: {} texels at {resolution}x{resolution} in {:.1} s", c.tables.texel_pixel.len(), t.elapsed().as_secs_f64());
+    progress.note(&format!("synth: {} texels at {resolution}x{resolution} in {:.1} s", c.tables.texel_pixel.len(), t.elapsed().as_secs_f64()));
     Ok(path)
 }
 

@@ -57,6 +57,7 @@ pub fn quad(h: f32, z: f32) -> Scene {
         texture: None,
         base_color: [1.0; 3],
         wrap: Default::default(),
+        notes: Vec::new(),
     }
 }
 
@@ -94,6 +95,7 @@ pub fn cube_scene() -> Scene {
         texture: None,
         base_color: [1.0; 3],
         wrap: Default::default(),
+        notes: Vec::new(),
     }
 }
 

@@ -179,7 +179,6 @@ pub fn smooth_field(
     }
     drop(trip);
     let Some(llt) = factor else {
-        eprintln!("precompute: smooth tangents: the connection Laplacian could not be factored; using the vertex rule");
         report["fallback"] = json!("factorization failed: vertex rule everywhere");
         fallback_all(&mut angle, &|_| true);
         return VertexField { conn, angle, report };
@@ -238,7 +237,6 @@ pub fn smooth_field(
     }
     let fallbacks = bad_comp.iter().filter(|&&b| b).count();
     if fallbacks > 0 {
-        eprintln!("precompute: smooth tangents: {fallbacks} component(s) without area or with a non-finite solve use the vertex rule");
         fallback_all(&mut angle, &|k| bad_comp[label[k] as usize]);
     }
     report["iterations"] = json!(iterations);
