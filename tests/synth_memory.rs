@@ -1,6 +1,7 @@
 //! Memory bounded by design: the engine's predicted activation peak is exactly what its buffers
-//! hold at most (both with the first block kept and with it recomputed), and `synth` refuses a
-//! run whose estimate exceeds the limit before writing anything, saying how much it needs.
+//! hold at most (whatever blocks are kept or recomputed), recomputing lowers it, a run under a
+//! tight limit recomputes blocks and writes the same bytes as an unbounded one, and `synth`
+//! refuses a run that cannot fit before writing anything, saying how much it needs.
 
 mod engine_util;
 mod synth_util;
@@ -15,17 +16,80 @@ fn predicted_activation_peak_is_the_engines_high_water_mark() {
     let vgg = random_vgg([6, 8, 8, 10, 10], 4);
     for layers in [LayerSet::All, LayerSet::Named(vec!["block2_conv1".into(), "block1_pool".into()])] {
         let net = Network::new(&vgg, &layers, "test").unwrap();
-        for threshold in [usize::MAX, 0] {
+        let plans: [&[bool]; 5] = [&[], &[true; 5], &[false, true], &[true, false, true], &[false, false, false, true, true]];
+        for plan in plans {
             let mut engine = CpuEngine::new(&net, Domain::Surface(tables.view())).unwrap();
-            engine.set_recompute_threshold(threshold);
+            engine.set_recompute(plan);
             let n = engine.locations();
             let (x, t) = (random_image(n, 5), random_image(n, 6));
             let targets = engine.grams(&t).unwrap();
             let mut g = vec![0.0f32; n * 3];
             engine.loss_grad(&x, &Objective::style(&targets), &mut g).unwrap();
-            assert_eq!(engine.high_water_floats(), engine.activation_peak_floats(), "threshold {threshold}");
+            assert_eq!(engine.high_water_floats(), engine.activation_peak_floats(), "plan {plan:?}");
             assert!(engine.peak_bytes() >= engine.activation_peak_floats() * 4);
         }
+    }
+}
+
+#[test]
+fn recomputing_blocks_lowers_the_peak_and_fit_peak_meets_a_budget() {
+    let tables = random_tables(&[900, 240, 70, 20, 6, 2], 3);
+    let vgg = random_vgg([6, 8, 8, 10, 10], 4);
+    let net = Network::new(&vgg, &LayerSet::All, "test").unwrap();
+    let mut engine = CpuEngine::new(&net, Domain::Surface(tables.view())).unwrap();
+    assert_eq!(engine.recompute(), &[false; 5], "small domains keep every block by default");
+    let kept = engine.activation_peak_floats();
+    engine.set_recompute(&[true]);
+    let first = engine.activation_peak_floats();
+    engine.set_recompute_threshold(0);
+    let all = engine.activation_peak_floats();
+    assert!(all <= first && first < kept, "{all} <= {first} < {kept}");
+    assert_eq!(engine.recompute(), &[true; 5]);
+    // A budget between the extremes: some blocks are recomputed, and the peak is within it.
+    let (lo, hi) = (engine.peak_bytes(), {
+        engine.set_recompute(&[]);
+        engine.peak_bytes()
+    });
+    let budget = (lo + hi) / 2;
+    assert!(engine.fit_peak(budget));
+    assert!(engine.peak_bytes() <= budget);
+    assert!(engine.recompute().contains(&true) && engine.recompute().contains(&false), "{:?}", engine.recompute());
+    assert!(!engine.fit_peak(lo - 1), "below the all-recomputed peak nothing fits");
+}
+
+/// `synth` with `--max-memory` just above what the run needs with every block recomputed
+/// plans recomputation, and writes the same texture and loss log as without a limit.
+#[test]
+fn a_run_under_a_tight_limit_recomputes_blocks_and_writes_the_same_bytes() {
+    let Some(w) = synth_util::default_weights() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let tables = synth_util::precompute_file(&synth_util::teapot(), 128, tmp.path());
+    let run = |name: &str, limit: &str| {
+        let out = tmp.path().join(name);
+        let o = Command::new(env!("CARGO_BIN_EXE_synth"))
+            .args([tables.to_str().unwrap(), synth_util::asset("styles/pebbles.jpg").to_str().unwrap()])
+            .args(["--weights", w.to_str().unwrap(), "--steps", "3", "--quiet", "--threads", "2", "--out", out.to_str().unwrap()])
+            .args(if limit.is_empty() { vec![] } else { vec!["--max-memory", limit] })
+            .output()
+            .unwrap();
+        (o, out)
+    };
+    // The refusal says what the run needs with every block recomputed.
+    let (o, _) = run("probe", "1");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    let needs: f64 = err.split("needs about ").nth(1).and_then(|r| r.split(' ').next()).and_then(|v| v.parse().ok()).expect("the estimate");
+    let (o, free) = run("free", "");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(j["recomputed_blocks"], serde_json::json!([]), "no limit: every block kept");
+    let (o, tight) = run("tight", &format!("{}", needs + 0.5));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(!j["recomputed_blocks"].as_array().unwrap().is_empty(), "{j}");
+    assert!(j["memory_estimate_mb"].as_f64().unwrap() <= needs + 0.5);
+    for f in ["texture.png", "loss.csv"] {
+        assert_eq!(std::fs::read(free.join(f)).unwrap(), std::fs::read(tight.join(f)).unwrap(), "{f}");
     }
 }
 

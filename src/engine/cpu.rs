@@ -28,10 +28,10 @@ fn tile_rows(k: usize) -> usize {
 /// Largest buffer the pool keeps (16 MB: every buffer at 256², only the small deep ones at
 /// 1024², where keeping the rest would hold the freed levels through the backward pass).
 const POOL_MAX_FLOATS: usize = 4 << 20;
-/// Above this many level-0 activation floats (256 MB), the level-0 conv outputs are dropped
-/// after the first pooling and recomputed from the input in the backward pass: one more pass
-/// of the first block's convs (a few % of a step) for the largest activations of all.
-const RECOMPUTE_LEVEL0_FLOATS: usize = 64 << 20;
+/// Above this many floats of first-block conv outputs (256 MB), the first block is recomputed
+/// in the backward pass by default (see [`CpuEngine::new`]): one more pass of its two convs, the
+/// cheapest per float kept (a few % of a step), for the largest activations of all.
+const RECOMPUTE_FIRST_BLOCK_FLOATS: usize = 64 << 20;
 
 /// Activation buffers kept across steps: every step needs the same sizes again, and reusing
 /// them saves the page faults and zeroing of fresh large allocations (~8% of a step).
@@ -79,7 +79,9 @@ pub struct CpuEngine<'a> {
     net: &'a Network,
     domain: Domain<'a>,
     buffers: Buffers,
-    recompute_level0_floats: usize,
+    /// Per block (level) of the forward pass: are its conv outputs dropped in the forward and
+    /// recomputed from the block's input in the backward? See [`CpuEngine::set_recompute`].
+    recompute: Vec<bool>,
 }
 
 impl<'a> CpuEngine<'a> {
@@ -93,13 +95,72 @@ impl<'a> CpuEngine<'a> {
                 net.levels_needed()
             )));
         }
-        Ok(CpuEngine { net, domain, buffers: Buffers::default(), recompute_level0_floats: RECOMPUTE_LEVEL0_FLOATS })
+        let mut e = CpuEngine { net, domain, buffers: Buffers::default(), recompute: Vec::new() };
+        e.recompute = (0..e.blocks().len()).map(|b| b == 0 && e.block_floats(b) > RECOMPUTE_FIRST_BLOCK_FLOATS).collect();
+        Ok(e)
     }
 
-    /// Level-0 activation size (floats) above which the first block is recomputed in the
-    /// backward pass instead of kept (default 64 Mi floats). Results are identical either way.
+    /// The blocks the recompute plan may drop: `(first conv, pool)` stage indices of each block
+    /// whose pooling the forward pass reaches, by level. (A block the pass ends inside is kept.)
+    fn blocks(&self) -> Vec<(usize, usize)> {
+        let stages = &self.net.stages[..self.net.depth()];
+        let mut out = Vec::new();
+        let mut start = 0;
+        for (i, s) in stages.iter().enumerate() {
+            if let Stage::Pool { .. } = s {
+                out.push((start, i));
+                start = i + 1;
+            }
+        }
+        out
+    }
+
+    /// Floats of block `b`'s conv outputs (what recomputing it saves).
+    fn block_floats(&self, b: usize) -> usize {
+        let (s, p) = self.blocks()[b];
+        (s..p).map(|i| self.domain.count(Self::out_level(&self.net.stages[i])) * self.net.channels(i)).sum()
+    }
+
+    /// Which blocks are recomputed (see [`CpuEngine::set_recompute`]).
+    pub fn recompute(&self) -> &[bool] {
+        &self.recompute
+    }
+
+    /// Choose, per block, whether its conv outputs are kept from the forward pass or dropped
+    /// as soon as the next stage has read them and recomputed from the block's input (the
+    /// previous pooling's output, kept) in the backward pass: checkpointing by block. Missing
+    /// entries mean "kept". Results are bit-identical whatever the plan (the recomputation runs
+    /// the same tiles); only the peak memory and the time change. Default ([`CpuEngine::new`]):
+    /// the first block only, when its outputs exceed 64 Mi floats (1024² and up).
+    pub fn set_recompute(&mut self, blocks: &[bool]) {
+        let n = self.blocks().len();
+        self.recompute = (0..n).map(|b| blocks.get(b).copied().unwrap_or(false)).collect();
+    }
+
+    /// Recompute every block whose conv outputs exceed `floats` (0: all, `usize::MAX`: none).
     pub fn set_recompute_threshold(&mut self, floats: usize) {
-        self.recompute_level0_floats = floats;
+        let plan: Vec<bool> = (0..self.blocks().len()).map(|b| self.block_floats(b) > floats).collect();
+        self.set_recompute(&plan);
+    }
+
+    /// Recompute more blocks, the largest kept one first, until [`CpuEngine::peak_bytes`] is at
+    /// most `budget` bytes; returns whether it fits (with every block recomputed it may not).
+    /// Time grows by one more forward pass of each added block.
+    pub fn fit_peak(&mut self, budget: usize) -> bool {
+        let mut order: Vec<usize> = (0..self.recompute.len()).collect();
+        order.sort_by_key(|&b| (std::cmp::Reverse(self.block_floats(b)), b));
+        for b in order {
+            if self.peak_bytes() <= budget {
+                return true;
+            }
+            self.recompute[b] = true;
+        }
+        self.peak_bytes() <= budget
+    }
+
+    /// The block (index into [`CpuEngine::blocks`]) stage `i` is a *recomputed conv* of.
+    fn dropped_block_of(&self, i: usize) -> Option<(usize, usize)> {
+        self.blocks().into_iter().zip(&self.recompute).find(|((s, p), &r)| r && (*s..*p).contains(&i)).map(|(b, _)| b)
     }
 
     pub fn network(&self) -> &Network {
@@ -139,7 +200,8 @@ impl<'a> CpuEngine<'a> {
     }
 
     /// The most activation/gradient floats [`Engine::loss_grad`] holds at once (the replay
-    /// behind [`CpuEngine::peak_bytes`]).
+    /// behind [`CpuEngine::peak_bytes`]): the passes below step by step, each buffer taken or
+    /// given back in the same order, the peak checked after every take.
     pub fn activation_peak_floats(&self) -> usize {
         let net = self.net;
         let depth = net.depth();
@@ -148,35 +210,52 @@ impl<'a> CpuEngine<'a> {
             Stage::Conv { level, conv } => self.domain.count(*level) * conv.cin,
             Stage::Pool { level, channels } => self.domain.count(*level) * channels,
         };
-        let x = self.domain.count(0) * 3;
-        // Forward: x and every kept output.
-        let (mut live, mut peak) = (x, x);
-        let mut dropped_until = None;
+        let blocks = self.blocks();
+        let dropped = |i: usize| self.dropped_block_of(i);
+        let (mut live, mut peak) = (0usize, 0usize);
+        let mut take = |live: &mut usize, f: usize| {
+            *live += f;
+            peak = peak.max(*live);
+        };
+        // Forward: x, then every output; a recomputed block's conv output is given back once
+        // the next stage has read it.
+        take(&mut live, self.domain.count(0) * 3);
         for i in 0..depth {
-            live += size(i);
-            peak = peak.max(live);
-            if matches!(net.stages[i], Stage::Pool { level: 0, .. }) {
-                let level0: usize = (0..i).map(size).sum();
-                if level0 > self.recompute_level0_floats {
-                    live -= level0;
-                    dropped_until = Some(i);
-                }
+            take(&mut live, size(i));
+            if i > 0 && dropped(i - 1).is_some() {
+                live -= size(i - 1);
             }
         }
-        // Backward, deepest first: a stage's output, its gradient, then the gradient below.
+        // A recomputed conv output: the chain from the block's input, each link given back once
+        // the next is made.
+        let chain = |live: &mut usize, take: &mut dyn FnMut(&mut usize, usize), i: usize| {
+            let (s, _) = dropped(i).expect("a recomputed stage");
+            for k in s..=i {
+                take(live, size(k));
+                if k > s {
+                    *live -= size(k - 1);
+                }
+            }
+        };
+        let mut kept: Vec<bool> = (0..depth).map(|i| dropped(i).is_none()).collect();
         let mut g_live = false;
         for i in (0..depth).rev() {
-            if dropped_until == Some(i + 1) {
-                live += (0..=i).map(size).sum::<usize>(); // stages 0..=i recomputed
+            if !kept[i] {
+                chain(&mut live, &mut take, i);
             }
             if !g_live {
-                live += size(i); // the deepest stage's gradient, fresh
+                take(&mut live, size(i)); // the deepest stage's gradient, fresh
+                g_live = true;
             }
-            live -= size(i); // its output, freed once the ReLU mask is applied
-            live += input_of(i); // the gradient below
-            peak = peak.max(live);
-            live -= size(i); // its gradient
-            g_live = true;
+            live -= size(i); // its output, given back once used
+            if let Stage::Pool { .. } = net.stages[i] {
+                if i > 0 && blocks.iter().any(|&(_, p)| p == i) && !kept[i - 1] {
+                    chain(&mut live, &mut take, i - 1); // the block's last conv, before the pool's gradient
+                    kept[i - 1] = true;
+                }
+            }
+            take(&mut live, input_of(i)); // the gradient below
+            live -= size(i); // this stage's gradient
         }
         peak
     }
@@ -191,11 +270,13 @@ impl<'a> CpuEngine<'a> {
     /// in stage order: for tests and inspection.
     pub fn features(&self, rgb: &[f32]) -> Result<Vec<Vec<f32>>> {
         let (_, mut acts, x) = self.forward(rgb, true)?;
-        if let (Some(x), Some(last)) = (x, acts.iter().position(|a| !a.is_empty()).filter(|&p| p > 0)) {
-            for (j, v) in self.recompute_level0(&x, last - 1).into_iter().enumerate() {
-                acts[j] = v;
+        let x = x.expect("kept input");
+        for j in 0..acts.len() {
+            if acts[j].is_empty() {
+                acts[j] = self.recompute_stage(&x, &acts, j);
             }
         }
+        self.buffers.give(x);
         Ok(acts)
     }
 
@@ -235,13 +316,9 @@ impl<'a> CpuEngine<'a> {
             }
             if keep {
                 acts.push(out);
-                if matches!(stage, Stage::Pool { level: 0, .. }) {
-                    let level0: usize = acts[..i].iter().map(Vec::len).sum();
-                    if level0 > self.recompute_level0_floats {
-                        for a in &mut acts[..i] {
-                            self.buffers.give(std::mem::take(a));
-                        }
-                    }
+                // A recomputed block's conv output is not needed once the next stage read it.
+                if i > 0 && self.dropped_block_of(i - 1).is_some() {
+                    self.buffers.give(std::mem::take(&mut acts[i - 1]));
                 }
             } else {
                 self.buffers.give(std::mem::replace(&mut cur, out));
@@ -255,18 +332,26 @@ impl<'a> CpuEngine<'a> {
         }
     }
 
-    /// Recompute the outputs of stages `0..=last` (the first block's convs) from the network
-    /// input `x`: bit-identical to the forward's.
-    fn recompute_level0(&self, x: &[f32], last: usize) -> Vec<Vec<f32>> {
-        let mut re: Vec<Vec<f32>> = Vec::with_capacity(last + 1);
-        for j in 0..=last {
-            let Stage::Conv { level: 0, conv } = &self.net.stages[j] else {
-                unreachable!("only the first block's convs are dropped")
+    /// Recompute the output of stage `i`, a conv of a recomputed block, from the block's input
+    /// (`x` for the first block, else the previous pooling's output in `acts`, always kept),
+    /// giving back each intermediate output as soon as the next is made: bit-identical to the
+    /// forward's (the same tiles).
+    fn recompute_stage(&self, x: &[f32], acts: &[Vec<f32>], i: usize) -> Vec<f32> {
+        let (s, _) = self.dropped_block_of(i).expect("only the convs of recomputed blocks are dropped");
+        let mut cur: Option<Vec<f32>> = None;
+        for k in s..=i {
+            let Stage::Conv { level, conv } = &self.net.stages[k] else { unreachable!("a block's stages before its pool are convs") };
+            let input: &[f32] = match &cur {
+                Some(c) => c,
+                None if s == 0 => x,
+                None => &acts[s - 1],
             };
-            let out = self.conv_forward(0, if j == 0 { x } else { &re[j - 1] }, conv);
-            re.push(out);
+            let out = self.conv_forward(*level, input, conv);
+            if let Some(c) = cur.replace(out) {
+                self.buffers.give(c);
+            }
         }
-        re
+        cur.expect("at least one conv")
     }
 
     fn conv_forward(&self, level: usize, x: &[f32], conv: &PackedConv) -> Vec<f32> {
@@ -353,18 +438,14 @@ impl Engine for CpuEngine<'_> {
         let mut content_loss = 0.0;
         let mut next_content = net.content.len();
 
-        // Backward, deepest stage first; activations are dropped as soon as they are used so
-        // the peak is the forward's.
+        // Backward, deepest stage first; activations are given back as soon as they are used,
+        // a recomputed block's convs are remade from its input (see `recompute_stage`).
         let mut g: Option<Vec<f32>> = None;
         let mut next = net.chosen.len();
         for i in (0..net.depth()).rev() {
             let mut f = acts.pop().expect("one activation per stage");
             if f.is_empty() {
-                let mut re = self.recompute_level0(&x, i);
-                f = re.pop().expect("recomputed stage");
-                for (j, v) in re.into_iter().enumerate() {
-                    acts[j] = v;
-                }
+                f = self.recompute_stage(&x, &acts, i);
             }
             let stage = &net.stages[i];
             let (n, c) = (self.domain.count(Self::out_level(stage)), net.channels(i));
@@ -395,6 +476,11 @@ impl Engine for CpuEngine<'_> {
                 }
                 Stage::Pool { level, channels } => {
                     self.buffers.give(f);
+                    // A recomputed block's last conv output, made now, while only this pool's
+                    // (small) gradient is live, rather than beside the block-sized one below.
+                    if i > 0 && acts[i - 1].is_empty() {
+                        acts[i - 1] = self.recompute_stage(&x, &acts, i - 1);
+                    }
                     let mut dx = self.buffers.take(self.domain.count(*level) * channels);
                     self.domain.pool_backward(*level, &gi, *channels, &mut dx);
                     self.buffers.give(gi);

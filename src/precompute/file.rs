@@ -377,7 +377,20 @@ impl Precompute {
         let p = Self::open_unverified(path)?;
         p.verify_hash()?;
         p.check_invariants(limits)?;
+        p.release_pages();
         Ok(p)
+    }
+
+    /// Give back this process's resident pages of the mapping: the open-time hash touched every
+    /// byte (2 GB at 2048²), but a reader reads only some sections again, and only those should
+    /// count in its memory. The mapping is read-only and shared, so later reads fault the same
+    /// bytes back in (from the page cache). Best effort: without `madvise` the pages just stay.
+    pub fn release_pages(&self) {
+        #[cfg(unix)]
+        // SAFETY: MADV_DONTNEED on a read-only shared file mapping only drops page-table
+        // entries; the contents seen afterwards are the file's, unchanged (cache files are
+        // never modified in place, see `open_unverified`).
+        let _ = unsafe { self.map.unchecked_advise(memmap2::UncheckedAdvice::DontNeed) };
     }
 
     /// The invariant checks of [`Precompute::open`] without the hash (what `open` adds after

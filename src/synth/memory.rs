@@ -3,11 +3,18 @@
 //! swapping or being killed hours in.
 //!
 //! The estimate adds: the engine's activation and gradient peak ([`CpuEngine::peak_bytes`],
-//! which replays the engine's own allocation policy), the whole tables file (it is mapped, and
-//! opening it hashes every byte, so every page is resident; the sections the engine reads are
-//! [`table_bytes`], about 430 B per texel, the rest could be released after the check), the
-//! per-texel optimizer state (texels, gradient, two Adam moments), the written texture, and the
-//! network's packed weights.
+//! which replays the engine's own allocation policy), the table sections the engine and synth
+//! read ([`table_bytes`], about 430 B per texel at level 0: opening a file hashes every byte,
+//! then gives its pages back, [`Precompute::release_pages`], so only what is read again stays
+//! resident; in a coarse-to-fine run the coarser scales' sections too), the per-texel optimizer
+//! state (texels, gradient, two Adam moments), the written texture, and the network's packed
+//! weights.
+//!
+//! Bounded by design: when that estimate exceeds the limit (`--max-memory`, else the memory
+//! available at the start), the engine is told to recompute more of its blocks in the
+//! backward pass instead of keeping their outputs ([`CpuEngine::fit_peak`], largest block
+//! first; bit-identical results, one more forward pass of each such block); only a run that
+//! does not fit with every block recomputed is refused.
 
 use crate::engine::network::Stage;
 use crate::engine::{CpuEngine, Domain, Network};
@@ -48,13 +55,20 @@ pub fn table_bytes(t: &SurfaceTables) -> usize {
     (levels + pools + t.texel_pixel.len() * 2) * 4
 }
 
-/// The peak of a run at the tables `pre` with network `net` (the finest scale dominates a
-/// coarse-to-fine run; callers take the maximum over scales).
-pub fn estimate(net: &Network, pre: &Precompute) -> Result<Estimate> {
+/// The peak of a run at the tables `pre` with network `net` and the engine's recompute plan
+/// `recompute` ([`CpuEngine::set_recompute`]); `coarser` adds the table sections of the
+/// coarser scales of a coarse-to-fine run, still resident from their own scales.
+pub fn estimate(net: &Network, pre: &Precompute, recompute: &[bool], coarser: usize) -> Result<Estimate> {
+    let tables = pre.tables();
+    let mut engine = CpuEngine::new(net, Domain::Surface(tables.clone()))?;
+    engine.set_recompute(recompute);
+    Ok(parts(net, pre, engine.peak_bytes(), coarser))
+}
+
+fn parts(net: &Network, pre: &Precompute, activations: usize, coarser: usize) -> Estimate {
     let tables = pre.tables();
     let n = tables.levels[0].count;
     let (w, h) = (tables.width as usize, tables.height as usize);
-    let activations = CpuEngine::new(net, Domain::Surface(tables.clone()))?.peak_bytes();
     let weights: usize = net
         .stages
         .iter()
@@ -67,7 +81,42 @@ pub fn estimate(net: &Network, pre: &Precompute) -> Result<Estimate> {
     // the packed weights (forward and backward layouts) and, while packing, the loaded ones.
     let state = n * 3 * 4 * 4;
     let texture = w * h * 3 * 4 + w * h * 3;
-    Ok(Estimate { activations, tables: (pre.header().file_bytes as usize).max(table_bytes(&tables)), other: state + texture + weights + weights / 2 + BASE_BYTES })
+    Estimate { activations, tables: table_bytes(&tables) + coarser, other: state + texture + weights + weights / 2 + BASE_BYTES }
+}
+
+/// The plan of a run over the scales `pres` (coarsest first) within `limit` bytes (none: no
+/// limit): per scale, the engine's recompute plan (the engine's default where the run fits,
+/// else more blocks recomputed until it does, [`CpuEngine::fit_peak`]), and the estimate of
+/// the scale that needs the most. Callers refuse the run when that estimate exceeds the limit
+/// ([`check`]).
+pub fn plan(net: &Network, pres: &[Precompute], limit: Option<usize>) -> Result<(Estimate, Vec<Vec<bool>>)> {
+    let mut worst = Estimate::default();
+    let mut plans = Vec::with_capacity(pres.len());
+    let mut coarser = 0;
+    for pre in pres {
+        let tables = pre.tables();
+        let mut engine = CpuEngine::new(net, Domain::Surface(tables.clone()))?;
+        let fixed = parts(net, pre, 0, coarser);
+        if let Some(limit) = limit {
+            engine.fit_peak(limit.saturating_sub(fixed.total()));
+        }
+        let e = Estimate { activations: engine.peak_bytes(), ..fixed };
+        if e.total() > worst.total() {
+            worst = e;
+        }
+        plans.push(engine.recompute().to_vec());
+        coarser += table_bytes(&tables);
+    }
+    Ok((worst, plans))
+}
+
+/// The limit a run must fit: `--max-memory` MB, else what the system has available now
+/// (none when the platform does not say), with the words that name it.
+pub fn limit(limit_mb: Option<f64>) -> Option<(usize, &'static str)> {
+    match limit_mb {
+        Some(mb) => Some(((mb * MB) as usize, "--max-memory")),
+        None => available().map(|a| (a, "available now")),
+    }
 }
 
 /// Memory the system can give a new process now (`MemAvailable`), if the platform says.
@@ -78,23 +127,16 @@ pub fn available() -> Option<usize> {
     Some(kb * 1024)
 }
 
-/// Refuse a run whose estimate exceeds `limit_mb` (`--max-memory`), else what the system has
-/// available; no check when neither is known.
-pub fn check(tables: &Path, resolution: u32, est: &Estimate, limit_mb: Option<f64>) -> Result<()> {
-    let (limit, what) = match limit_mb {
-        Some(mb) => ((mb * MB) as usize, "--max-memory"),
-        None => match available() {
-            Some(a) => (a, "available now"),
-            None => return Ok(()),
-        },
-    };
+/// Refuse a run whose estimate exceeds `limit` ([`limit`]); no check without one.
+pub fn check(tables: &Path, resolution: u32, est: &Estimate, limit: Option<(usize, &str)>) -> Result<()> {
+    let Some((limit, what)) = limit else { return Ok(()) };
     if est.total() <= limit {
         return Ok(());
     }
     Err(Error::input(
         tables,
         format!(
-            "a run at {resolution}x{resolution} needs about {:.0} MB ({:.0} MB activations, {:.0} MB tables, {:.0} MB other) but {:.0} MB are {what}: use a lower resolution or fewer --layers, or raise --max-memory if the estimate is too cautious",
+            "a run at {resolution}x{resolution} needs about {:.0} MB ({:.0} MB activations with every block recomputed, {:.0} MB tables, {:.0} MB other) but {:.0} MB are {what}: use a lower resolution or fewer --layers, or raise --max-memory if the estimate is too cautious",
             est.total_mb(),
             est.activations as f64 / MB,
             est.tables as f64 / MB,

@@ -146,6 +146,9 @@ pub struct Outcome {
     pub adapter: Option<String>,
     /// Device memory the GPU engine held (MiB, the largest scale's).
     pub gpu_memory_mb: Option<f64>,
+    /// The CPU engine's blocks (0 = block1) recomputed in the backward pass at the finest
+    /// scale to fit the memory limit (`synth::memory::plan`).
+    pub recomputed_blocks: Vec<usize>,
 }
 
 impl Outcome {
@@ -170,6 +173,7 @@ impl Outcome {
             "engine": self.engine,
             "adapter": self.adapter,
             "gpu_memory_mb": self.gpu_memory_mb,
+            "recomputed_blocks": self.recomputed_blocks,
         })
     }
 }
@@ -363,15 +367,11 @@ pub fn run(opts: &Options) -> Result<Outcome> {
             return Err(Error::input(p.path(), "has no used texels"));
         }
     }
-    // Memory, before anything is computed or written: the largest scale's estimate.
-    let mut est = memory::Estimate::default();
-    for p in &pres {
-        let e = memory::estimate(&net, p)?;
-        if e.total() > est.total() {
-            est = e;
-        }
-    }
-    memory::check(&opts.precompute, finest, &est, opts.max_memory_mb)?;
+    // Memory, before anything is computed or written: the largest scale's estimate, with the
+    // engine recomputing as many blocks as the limit needs.
+    let limit = memory::limit(opts.max_memory_mb);
+    let (est, recompute) = memory::plan(&net, &pres, limit.map(|l| l.0))?;
+    memory::check(&opts.precompute, finest, &est, limit)?;
     // The engine: the device is chosen once, an engine is built per scale. Style transfer's
     // content term runs on the CPU engine only (`auto` keeps it there).
     let engine_pick = match (opts.content.is_some(), opts.engine) {
@@ -442,7 +442,11 @@ pub fn run(opts: &Options) -> Result<Outcome> {
         let tables_k = pres[k].tables();
         engine = match engine_choice::gpu_engine(engine_pick, gpu_ctx.as_ref(), &net, &tables_k)? {
             Some(g) => engine_choice::Built::Gpu(g),
-            None => engine_choice::Built::Cpu(CpuEngine::new(&net, Domain::Surface(tables_k.clone()))?),
+            None => {
+                let mut cpu = CpuEngine::new(&net, Domain::Surface(tables_k.clone()))?;
+                cpu.set_recompute(&recompute[k]);
+                engine_choice::Built::Cpu(cpu)
+            }
         };
         if k == first_scale && opts.progress {
             let on = match &engine {
@@ -592,5 +596,6 @@ pub fn run(opts: &Options) -> Result<Outcome> {
         engine: engine.name().to_string(),
         adapter: gpu_ctx.as_ref().filter(|_| engine.name() == "gpu").map(|c| c.adapter_name()),
         gpu_memory_mb,
+        recomputed_blocks: recompute.last().map_or(Vec::new(), |r| (0..r.len()).filter(|&b| r[b]).collect()),
     })
 }
