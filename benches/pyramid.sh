@@ -10,9 +10,12 @@
 #   big:          bunny BIG_RES² (1024) with the pyramid preset: synth's total wall time (coarser
 #                 tables included when not cached yet) and peak RSS.
 #   huge:         bunny HUGE_RES² (2048): peak RSS and s/step of HUGE_STEPS (2) single-scale
-#                 steps (the finest scale of a pyramid), beside synth's up-front estimate.
+#                 steps (the finest scale of a pyramid), beside synth's up-front estimate; once
+#                 with the memory available and once under --max-memory HUGE_LIMIT (3400 MB),
+#                 where the engine recomputes more blocks (same bytes, more time).
 # One unwrap of the bunny (packed for UNWRAP_RES², default 1024) serves every resolution.
-# Every figure is from this one run. Reduced settings (to validate or on a busy machine), e.g.:
+# Every figure is from this one run. PARTS (default "quality speed big huge") picks and orders
+# the parts, e.g. PARTS="speed huge" for the cost per texel and the 2048² memory alone. Reduced settings (to validate or on a busy machine), e.g.:
 #   make bench-pyramid RES=128 SINGLE_STEPS=30 PYRAMID_STEPS=24,9,6 SPEED_RES="64 128 256" \
 #        BIG_RES=256 HUGE_RES=512 UNWRAP_RES=256
 # Usage: pyramid.sh BIN_DIR WEIGHTS CACHE OUT_DIR
@@ -27,8 +30,10 @@ speed_steps=${SPEED_STEPS:-3}
 big=${BIG_RES:-1024}
 huge=${HUGE_RES:-2048}
 huge_steps=${HUGE_STEPS:-2}
+huge_limit=${HUGE_LIMIT:-3400}
 unwrap_res=${UNWRAP_RES:-1024}
 threads=${THREADS:-$(nproc)}
+parts=" ${PARTS:-quality speed big huge} "
 assets=${ASSETS:-../shared/assets}
 mesh=$assets/meshes/stanford-bunny.obj
 field() { python3 -c 'import json,sys; print(json.loads(sys.argv[1])[sys.argv[2]])' "$1" "$2"; }
@@ -60,34 +65,44 @@ print(json.dumps(j))
 PY
 }
 
-echo "bench-pyramid: tables (cached)" >&2
-t=$(tables "$res")
-r4=$((res / 4)) r2=$((res / 2))
-# The coarser tables of the same unwrap, made once before timing (synth would make them too).
-"$bin/synth" "$t" "$assets/styles/pebbles.jpg" --weights "$weights" --scales "$r4,$r2,$res" --steps 1,1,1 \
-    --quiet --out "$outdir/warm" --threads "$threads" > /dev/null
-for st in $styles; do
-    name=${st%.*}
-    echo "bench-pyramid: $name at $res²: single $single steps, pyramid $r4,$r2,$res x $pyr" >&2
-    synth "single_$name" "$t" "$assets/styles/$st" --weights "$weights" --steps "$single" --out "$outdir/single_$name"
-    synth "pyramid_$name" "$t" "$assets/styles/$st" --weights "$weights" --scales "$r4,$r2,$res" --steps "$pyr" --out "$outdir/pyramid_$name"
-    "$bin/render" --compare "$outdir/single_$name" "$outdir/pyramid_$name" --views 4 --size 256 \
-        --out "$outdir/compare_$name" > "$outdir/compare_$name.json" 2>/dev/null
+part_quality() {
+    echo "bench-pyramid: tables (cached)" >&2
+    t=$(tables "$res")
+    r4=$((res / 4)) r2=$((res / 2))
+    # The coarser tables of the same unwrap, made once before timing (synth would make them too).
+    "$bin/synth" "$t" "$assets/styles/pebbles.jpg" --weights "$weights" --scales "$r4,$r2,$res" --steps 1,1,1 \
+        --quiet --out "$outdir/warm" --threads "$threads" > /dev/null
+    for st in $styles; do
+        name=${st%.*}
+        echo "bench-pyramid: $name at $res²: single $single steps, pyramid $r4,$r2,$res x $pyr" >&2
+        synth "single_$name" "$t" "$assets/styles/$st" --weights "$weights" --steps "$single" --out "$outdir/single_$name"
+        synth "pyramid_$name" "$t" "$assets/styles/$st" --weights "$weights" --scales "$r4,$r2,$res" --steps "$pyr" --out "$outdir/pyramid_$name"
+        "$bin/render" --compare "$outdir/single_$name" "$outdir/pyramid_$name" --views 4 --size 256 \
+            --out "$outdir/compare_$name" > "$outdir/compare_$name.json" 2>/dev/null
+    done
+}
+part_speed() {
+    for r in $speed_res; do
+        echo "bench-pyramid: s/step at $r²" >&2
+        tr=$(tables "$r")
+        synth "speed_$r" "$tr" "$assets/styles/pebbles.jpg" --weights "$weights" --steps "$speed_steps" --checkpoint-every 0 --out "$outdir/speed_$r"
+    done
+}
+part_big() {
+    echo "bench-pyramid: pyramid preset at $big²" >&2
+    tb=$(tables "$big")
+    synth "big" "$tb" "$assets/styles/pebbles.jpg" --weights "$weights" --pyramid --out "$outdir/big"
+}
+part_huge() {
+    echo "bench-pyramid: $huge², $huge_steps steps" >&2
+    th=$(tables "$huge")
+    synth "huge" "$th" "$assets/styles/pebbles.jpg" --weights "$weights" --steps "$huge_steps" --checkpoint-every 0 --out "$outdir/huge"
+    synth "huge_bounded" "$th" "$assets/styles/pebbles.jpg" --weights "$weights" --steps "$huge_steps" --checkpoint-every 0 \
+        --max-memory "$huge_limit" --out "$outdir/huge_bounded"
+}
+for part in $parts; do
+    "part_$part"
 done
-
-for r in $speed_res; do
-    echo "bench-pyramid: s/step at $r²" >&2
-    tr=$(tables "$r")
-    synth "speed_$r" "$tr" "$assets/styles/pebbles.jpg" --weights "$weights" --steps "$speed_steps" --checkpoint-every 0 --out "$outdir/speed_$r"
-done
-
-echo "bench-pyramid: pyramid preset at $big²" >&2
-tb=$(tables "$big")
-synth "big" "$tb" "$assets/styles/pebbles.jpg" --weights "$weights" --pyramid --out "$outdir/big"
-
-echo "bench-pyramid: $huge², $huge_steps steps" >&2
-th=$(tables "$huge")
-synth "huge" "$th" "$assets/styles/pebbles.jpg" --weights "$weights" --steps "$huge_steps" --checkpoint-every 0 --out "$outdir/huge"
 
 python3 - "$log" "$outdir" "$threads" <<'PY'
 import json, sys
@@ -111,10 +126,17 @@ if speed:
         est = v.get("memory_estimate_mb")
         est = f", estimate {est:.0f} MB" if est else ""
         print(f"| s/step per texel at {r}² ({texels(r)} texels, {v['seconds_per_step']:.3f} s/step, peak RSS {v['rss_mb']:.0f} MB{est}) | {pt*1e6:.3f} µs | {r0}²: {base*1e6:.3f} µs | {pt/base:.2f}x |")
-b = runs["big"]
-print(f"| bunny {b['scales'][-1]}², --pyramid ({'→'.join(map(str, b['scales']))}, {b['steps']} steps): total wall time | {b['seconds']:.0f} s ({b['seconds']/60:.1f} min) | goal 15 min | {b['seconds']/900:.2f}x |")
-print(f"| same run: peak RSS | {b['rss_mb']:.0f} MB | | |")
-h = runs["huge"]
-print(f"| bunny {h['scales'][-1]}² ({texels(h['scales'][-1])} texels): peak RSS (synth's estimate {h.get('memory_estimate_mb', 0):.0f} MB) | {h['rss_mb']:.0f} MB | goal 4096 MB | {h['rss_mb']/4096:.2f}x |")
-print(f"| same run: s/step | {h['seconds_per_step']:.2f} s | | |")
+b = runs.get("big")
+if b:
+  print(f"| bunny {b['scales'][-1]}², --pyramid ({'→'.join(map(str, b['scales']))}, {b['steps']} steps): total wall time | {b['seconds']:.0f} s ({b['seconds']/60:.1f} min) | goal 15 min | {b['seconds']/900:.2f}x |")
+  print(f"| same run: peak RSS | {b['rss_mb']:.0f} MB | | |")
+h = runs.get("huge")
+if h:
+  print(f"| bunny {h['scales'][-1]}² ({texels(h['scales'][-1])} texels): peak RSS (synth's estimate {h.get('memory_estimate_mb', 0):.0f} MB, recomputed blocks {h.get('recomputed_blocks')}) | {h['rss_mb']:.0f} MB | goal 4096 MB | {h['rss_mb']/4096:.2f}x |")
+  print(f"| same run: s/step | {h['seconds_per_step']:.2f} s | | |")
+if h and "huge_bounded" in runs:
+    hb = runs["huge_bounded"]
+    print(f"| same, --max-memory: peak RSS (estimate {hb['memory_estimate_mb']:.0f} MB, recomputed blocks {hb.get('recomputed_blocks')}) | {hb['rss_mb']:.0f} MB | unbounded: {h['rss_mb']:.0f} MB | {hb['rss_mb']/h['rss_mb']:.2f}x |")
+    print(f"| same, --max-memory: s/step | {hb['seconds_per_step']:.2f} s | {h['seconds_per_step']:.2f} s | {hb['seconds_per_step']/h['seconds_per_step']:.2f}x |")
+    print(f"| same, --max-memory: texture bytes equal the unbounded run's | {open(hb['texture'],'rb').read() == open(h['texture'],'rb').read()} | | |")
 PY
