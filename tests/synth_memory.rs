@@ -83,11 +83,11 @@ fn a_run_under_a_tight_limit_recomputes_blocks_and_writes_the_same_bytes() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(j["recomputed_blocks"], serde_json::json!([]), "no limit: every block kept");
-    let (o, tight) = run("tight", &format!("{}", needs + 0.5));
+    let (o, tight) = run("tight", &format!("{}", needs + 0.75));
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert!(!j["recomputed_blocks"].as_array().unwrap().is_empty(), "{j}");
-    assert!(j["memory_estimate_mb"].as_f64().unwrap() <= needs + 0.5);
+    assert!(j["memory_estimate_mb"].as_f64().unwrap() <= needs + 0.75);
     for f in ["texture.png", "loss.csv"] {
         assert_eq!(std::fs::read(free.join(f)).unwrap(), std::fs::read(tight.join(f)).unwrap(), "{f}");
     }

@@ -55,8 +55,9 @@ pub struct Args {
     /// precompute file lives in, else $SURFTEX_CACHE, else ./cache).
     #[arg(long)]
     pub cache_dir: Option<PathBuf>,
-    /// Refuse the run up front when its memory estimate exceeds this many MB (default: the
-    /// memory the system has available at the start).
+    /// Fit the run in this many MB (default: the memory the system has available at the
+    /// start): the CPU engine recomputes more blocks in the backward pass when needed (same
+    /// results, slower); a run that cannot fit even so is refused up front with its estimate.
     #[arg(long)]
     pub max_memory: Option<f64>,
     /// Output directory.

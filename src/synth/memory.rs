@@ -81,7 +81,12 @@ fn parts(net: &Network, pre: &Precompute, activations: usize, coarser: usize) ->
     // the packed weights (forward and backward layouts) and, while packing, the loaded ones.
     let state = n * 3 * 4 * 4;
     let texture = w * h * 3 * 4 + w * h * 3;
-    Estimate { activations, tables: table_bytes(&tables) + coarser, other: state + texture + weights + weights / 2 + BASE_BYTES }
+    let tables_resident = table_bytes(&tables) + coarser;
+    // Allocator slack (freed gather tiles kept in the threads' arenas, fragmentation) and the
+    // sections read at the end (seam measure, mesh): 3% of the big parts, from the measured
+    // peak RSS at 2048² (bunny: 55 MB above the estimate without it).
+    let slack = (activations + tables_resident) * 3 / 100;
+    Estimate { activations, tables: tables_resident, other: state + texture + weights + weights / 2 + BASE_BYTES + slack }
 }
 
 /// The plan of a run over the scales `pres` (coarsest first) within `limit` bytes (none: no
@@ -98,9 +103,10 @@ pub fn plan(net: &Network, pres: &[Precompute], limit: Option<usize>) -> Result<
         let mut engine = CpuEngine::new(net, Domain::Surface(tables.clone()))?;
         let fixed = parts(net, pre, 0, coarser);
         if let Some(limit) = limit {
-            engine.fit_peak(limit.saturating_sub(fixed.total()));
+            // What the activations may take, their share of the slack included.
+            engine.fit_peak(limit.saturating_sub(fixed.total()) / 103 * 100);
         }
-        let e = Estimate { activations: engine.peak_bytes(), ..fixed };
+        let e = parts(net, pre, engine.peak_bytes(), coarser);
         if e.total() > worst.total() {
             worst = e;
         }
