@@ -143,6 +143,9 @@ pub struct Outcome {
     pub adapter: Option<String>,
     /// Device memory the GPU engine held (MiB, the largest scale's).
     pub gpu_memory_mb: Option<f64>,
+    /// The CPU engine's blocks (0 = block1) recomputed in the backward pass at the finest
+    /// scale to fit the memory limit (`synth::memory::plan`).
+    pub recomputed_blocks: Vec<usize>,
 }
 
 impl Outcome {
@@ -167,6 +170,7 @@ impl Outcome {
             "engine": self.engine,
             "adapter": self.adapter,
             "gpu_memory_mb": self.gpu_memory_mb,
+            "recomputed_blocks": self.recomputed_blocks,
         })
     }
 }
@@ -365,15 +369,11 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
             return Err(Error::input(p.path(), "has no used texels"));
         }
     }
-    // Memory, before anything is computed or written: the largest scale's estimate.
-    let mut est = memory::Estimate::default();
-    for p in &pres {
-        let e = memory::estimate(&net, p)?;
-        if e.total() > est.total() {
-            est = e;
-        }
-    }
-    memory::check(&opts.precompute, finest, &est, opts.max_memory_mb)?;
+    // Memory, before anything is computed or written: the largest scale's estimate, with the
+    // engine recomputing as many blocks as the limit needs.
+    let limit = memory::limit(opts.max_memory_mb);
+    let (est, recompute) = memory::plan(&net, &pres, limit.map(|l| l.0))?;
+    memory::check(&opts.precompute, finest, &est, limit)?;
     // The engine: the device is chosen once, an engine is built per scale. Style transfer's
     // content term runs on the CPU engine only (`auto` keeps it there).
     let engine_pick = match (opts.content.is_some(), opts.engine) {
@@ -439,7 +439,11 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
         let tables_k = pres[k].tables();
         engine = match engine_choice::gpu_engine(engine_pick, gpu_ctx.as_ref(), &net, &tables_k, progress)? {
             Some(g) => engine_choice::Built::Gpu(g),
-            None => engine_choice::Built::Cpu(CpuEngine::new(&net, Domain::Surface(tables_k.clone()))?),
+            None => {
+                let mut cpu = CpuEngine::new(&net, Domain::Surface(tables_k.clone()))?;
+                cpu.set_recompute(&recompute[k]);
+                engine_choice::Built::Cpu(cpu)
+            }
         };
         if k == first_scale {
             let on = match &engine {
@@ -584,5 +588,6 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
         engine: engine.name().to_string(),
         adapter: gpu_ctx.as_ref().filter(|_| engine.name() == "gpu").map(|c| c.adapter_name()),
         gpu_memory_mb,
+        recomputed_blocks: recompute.last().map_or(Vec::new(), |r| (0..r.len()).filter(|&b| r[b]).collect()),
     })
 }
