@@ -54,6 +54,8 @@ fn tables(mesh: &Mesh, res: u32, rule: BorderRule, dest: &Path) -> PathBuf {
 
 struct Synth {
     seam: seam::SeamMeasure,
+    /// The first version of the measure (samples 0.75 px along each face's UV normal).
+    uv_offset: seam::SeamMeasure,
     mip1: seam::SeamMeasure,
     out: PathBuf,
     seconds: f64,
@@ -68,7 +70,7 @@ fn synthesize(pre: &Path, style: &Path, weights: &Path, steps: usize, out: &Path
     let r = synth::run(&o).expect("synth");
     let (mesh, img, _) = surftex::measure::load_textured(out).expect("read output");
     let links = mesh.topology().links;
-    Synth { seam: seam::measure(&mesh, &links, &img), mip1: seam::measure(&mesh, &links, &seam::mip(&img)), out: out.to_path_buf(), seconds: r.seconds }
+    Synth { seam: seam::measure(&mesh, &links, &img), uv_offset: seam::measure_with(&mesh, &links, &img, seam::Placement::UvOffset), mip1: seam::measure(&mesh, &links, &seam::mip(&img)), out: out.to_path_buf(), seconds: r.seconds }
 }
 
 /// The exemplar tiled over a W×H atlas at one exemplar pixel per texel.
@@ -105,7 +107,7 @@ fn main() {
     println!("seams benchmark: {res}², {steps} steps (style {}), dots {dot_steps} steps; load average {}", style.display(), load.split(' ').take(3).collect::<Vec<_>>().join(" "));
 
     // 1. Seam ratio per mesh.
-    println!("{:<16} {:>7} {:>7} | {:>9} {:>9} {:>9} | {:>9} {:>9} {:>9} | goal", "mesh", "charts", "seams", "old", "new", "2D atlas", "old mip1", "new mip1", "2D mip1");
+    println!("{:<16} {:>7} {:>7} | {:>9} {:>9} {:>9} | {:>9} {:>9} {:>9} | {:>9} {:>9} | goal", "mesh", "charts", "seams", "old", "new", "2D atlas", "old mip1", "new mip1", "2D mip1", "old uv-off", "new uv-off");
     let mut rows = Vec::new();
     for name in meshes.split(',').filter(|s| !s.is_empty()) {
         let mesh = unwrapped(&assets, &cache, name, res);
@@ -121,12 +123,12 @@ fn main() {
         let flat = laid_on_atlas(&style, res as usize, res as usize);
         let (f0, f1) = (seam::measure(&mesh, &links, &flat), seam::measure(&mesh, &links, &seam::mip(&flat)));
         println!(
-            "{:<16} {:>7} {:>7} | {:>9.3} {:>9.3} {:>9.3} | {:>9.3} {:>9.3} {:>9.3} | new {:.2}x of 1.1 ({:.0} s + {:.0} s)",
-            name, charts, r[1].seam.seam_edges, r[0].seam.ratio, r[1].seam.ratio, f0.ratio, r[0].mip1.ratio, r[1].mip1.ratio, f1.ratio,
+            "{:<16} {:>7} {:>7} | {:>9.3} {:>9.3} {:>9.3} | {:>9.3} {:>9.3} {:>9.3} | {:>9.3} {:>9.3} | new {:.2}x of 1.1 ({:.0} s + {:.0} s)",
+            name, charts, r[1].seam.seam_edges, r[0].seam.ratio, r[1].seam.ratio, f0.ratio, r[0].mip1.ratio, r[1].mip1.ratio, f1.ratio, r[0].uv_offset.ratio, r[1].uv_offset.ratio,
             r[1].seam.ratio / 1.1, r[0].seconds, r[1].seconds
         );
         rows.push(serde_json::json!({"mesh": name, "charts": charts, "old": r[0].seam.json(), "new": r[1].seam.json(), "atlas_2d": f0.json(),
-            "old_mip1": r[0].mip1.ratio, "new_mip1": r[1].mip1.ratio, "atlas_2d_mip1": f1.ratio}));
+            "old_uv_offset": r[0].uv_offset.ratio, "new_uv_offset": r[1].uv_offset.ratio, "old_mip1": r[0].mip1.ratio, "new_mip1": r[1].mip1.ratio, "atlas_2d_mip1": f1.ratio}));
     }
 
     // 2. Dots: closed curved mesh vs flat grid, same chain (precompute, synth, written texture).

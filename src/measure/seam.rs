@@ -3,20 +3,30 @@
 //!
 //! For every manifold mesh edge (faces f and g across it, in the welded topology), spots are
 //! placed along the edge at the centres of ⌈L⌉ equal pieces, L the longer of the edge's two
-//! pixel-space lengths (one spot for an edge under a texel). At each spot, the texture is
-//! sampled bilinearly (pixel centres at (x+½, y+½), clamped to the image) at **0.75 texel** from
-//! the edge on each side: into f along f's UV inward normal of the edge, and into g along g's.
-//! The step of a spot is the Euclidean RGB distance of the two samples (values in [0, 1]).
+//! pixel-space lengths (one spot for an edge under a texel). From each spot two samples are
+//! taken **0.75 texel size from the edge on the surface**, one into f and one into g (walked
+//! perpendicular to the edge, unfolded across faces: [`Placement::Surface`]), each read
+//! bilinearly (pixel centres at (x+½, y+½), clamped to the image) at the UV of the face it lies
+//! in. The step of a spot is the Euclidean RGB distance of the two samples (values in [0, 1]).
 //! An edge is a *seam* when its two faces disagree on the UV of either end (the rule that
 //! separates charts in precompute), else *interior*; both kinds give pairs of samples 1.5
-//! texels apart on the surface, so the texture's own variation is the same for both.
+//! texel sizes apart on the surface, so the texture's own variation is the same for both.
 //!
 //! `seam_ratio` = mean step over seam spots / mean step over interior spots. Edges with a
-//! zero-length or non-finite UV side, or a face with no UV area, are skipped.
+//! zero-length or non-finite UV side, or a face with no UV or world area, are skipped, and so
+//! are spots whose walk meets a mesh boundary.
+//!
+//! The first version placed the samples 0.75 *pixel* along each face's UV inward normal
+//! ([`Placement::UvOffset`], kept for comparison): on layouts with sliver or sheared faces at
+//! chart borders that put seam pairs several texel sizes apart on the surface (rocker-arm at
+//! 256²: mean 3.6 s, 90th percentile 6.8 s, against 1.5 s for interior pairs), so even a
+//! texture seamless by construction measured 1.2–1.3 there (docs/measures.md).
 
 use crate::mesh::{EdgeLink, Mesh};
 use crate::synth::image_io::Rgb;
-use glam::DVec2;
+use crate::precompute::texels::nudge;
+use crate::precompute::trace::{Surface, SurfacePoint};
+use glam::{DVec2, DVec3};
 
 /// Distance of each sample from the edge, in texels.
 pub const OFFSET: f64 = 0.75;
@@ -73,12 +83,43 @@ fn pixel(mesh: &Mesh, uv_index: u32, w: f64, h: f64) -> DVec2 {
     DVec2::new(t.x * w, (1.0 - t.y) * h)
 }
 
+/// Where the two samples of a spot are placed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Placement {
+    /// On the surface: from the spot, [`OFFSET`] texel sizes (the layout's median texel size
+    /// s, in world units) along the surface perpendicular to the edge into each face (the
+    /// exact walk, unfolded across edges), read at the UV of the face the walk lands in. Both
+    /// kinds of pair are then 1.5 s apart on the surface whatever the UV layout's stretch,
+    /// sliver faces or creases. The measure.
+    Surface,
+    /// In UV: [`OFFSET`] pixels along each face's UV inward normal of the edge (the first
+    /// version of the measure, kept for comparison). Where a face is a sliver narrower than
+    /// that in UV, or its UV map is sheared or stretched, the sample leaves the surface point
+    /// it stands for (it may read the gutter or another chart, which no rendered pixel shows).
+    UvOffset,
+}
+
 /// The seam measure of `img` (the texture at the mesh's UV layout) on `mesh` (welded: faces
-/// share vertices across seams, with per-corner UVs), whose topology is `links`.
+/// share vertices across seams, with per-corner UVs), whose topology is `links`, samples placed
+/// on the surface ([`Placement::Surface`]).
 pub fn measure(mesh: &Mesh, links: &[[EdgeLink; 3]], img: &Rgb) -> SeamMeasure {
+    measure_with(mesh, links, img, Placement::Surface)
+}
+
+/// [`measure`] with either placement of the samples.
+pub fn measure_with(mesh: &Mesh, links: &[[EdgeLink; 3]], img: &Rgb, placement: Placement) -> SeamMeasure {
     let (w, h) = (img.width as f64, img.height as f64);
+    let surf = Surface::new(mesh, links);
+    let s = crate::precompute::texels::texel_size(mesh, img.width as u32, img.height as u32).unwrap_or(f64::NAN);
+    let mut scratch = Vec::new();
     let (mut seam, mut inner) = ((0.0f64, 0usize), (0.0f64, 0usize));
     let mut seam_edges = 0;
+    // The UV (pixel space) of a surface point, through its own face.
+    let uv_of = |p: SurfacePoint| {
+        let uv = mesh.uv_corners(p.face as usize);
+        let t = uv[0] * p.bary[0] + uv[1] * p.bary[1] + uv[2] * p.bary[2];
+        DVec2::new(t.x * w, (1.0 - t.y) * h)
+    };
     for f in 0..mesh.triangles.len() {
         for e in 0..3 {
             let Some((g, ge)) = links[f][e].across() else { continue };
@@ -107,18 +148,43 @@ pub fn measure(mesh: &Mesh, links: &[[EdgeLink; 3]], img: &Rgb) -> SeamMeasure {
                 Some((a, d, len, nrm))
             };
             let (Some(sf), Some(sg)) = (side(uf, fi, fj), side(ug, gi, gj)) else { continue };
+            // Each side on the surface: the face's inward perpendicular of the edge (world).
+            let inward = |face: usize, i: usize, j: usize| {
+                let p = mesh.corners(face);
+                let u = (p[j] - p[i]).normalize();
+                let v = p[3 - i - j] - p[i];
+                let d = v - u * v.dot(u);
+                let l = d.length();
+                (l > 0.0 && l.is_finite()).then(|| d / l)
+            };
+            let (nf, ng) = (inward(f, fi, fj), inward(g, gi, gj));
             let spots = sf.2.max(sg.2).ceil().max(1.0) as usize;
-            let acc = if is_seam { &mut seam } else { &mut inner };
+            let mut any = false;
             for k in 0..spots {
                 let t = (k as f64 + 0.5) / spots as f64;
-                let pf = sf.0 + sf.1 * t + sf.3 * OFFSET;
-                let pg = sg.0 + sg.1 * t + sg.3 * OFFSET;
+                let (pf, pg) = match placement {
+                    Placement::UvOffset => (sf.0 + sf.1 * t + sf.3 * OFFSET, sg.0 + sg.1 * t + sg.3 * OFFSET),
+                    Placement::Surface => {
+                        let (Some(nf), Some(ng)) = (nf, ng) else { break };
+                        let mut go = |face: usize, i: usize, j: usize, dir: DVec3| {
+                            let mut b = [0.0; 3];
+                            b[i] = 1.0 - t;
+                            b[j] = t;
+                            let start = SurfacePoint { face: face as u32, bary: nudge(b) };
+                            surf.walk(start, dir, OFFSET * s, 1, &mut scratch).ok().map(|_| uv_of(scratch[0]))
+                        };
+                        let (Some(a), Some(b)) = (go(f, fi, fj, nf), go(g, gi, gj, ng)) else { continue };
+                        (a, b)
+                    }
+                };
                 let (cf, cg) = (bilinear(img, pf), bilinear(img, pg));
                 let step = ((cf[0] - cg[0]).powi(2) + (cf[1] - cg[1]).powi(2) + (cf[2] - cg[2]).powi(2)).sqrt();
+                let acc = if is_seam { &mut seam } else { &mut inner };
                 acc.0 += step;
                 acc.1 += 1;
+                any = true;
             }
-            if is_seam {
+            if is_seam && any {
                 seam_edges += 1;
             }
         }

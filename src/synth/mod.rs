@@ -15,6 +15,8 @@
 //! steps, clamp to [0, 1] after every step. Unused texels are not optimized (they are not in
 //! the tables); the written texture fills the gutter around each chart from across the seam
 //! ([`gutter_fill`]) and the rest by dilation.
+//! - [`ties`]: continued border texels tied to the chart across the seam (a reparameterization
+//!   of the optimized texels; exact on the CPU engine).
 //! - [`content`]: style transfer (`--content`): the content texels and their outputs.
 
 pub mod adam;
@@ -29,6 +31,7 @@ pub mod memory;
 pub mod plot;
 pub mod pyramid;
 pub mod transfer;
+pub mod ties;
 
 use crate::atomic;
 use crate::engine::{Content, CpuEngine, Domain, Engine, Gram, LayerSet, Network, Objective};
@@ -471,12 +474,17 @@ pub fn run(opts: &Options) -> Result<Outcome> {
             Ok(())
         };
         let lr_at = |s: usize| plan.lr(opts.lr, &opts.milestones, s);
+        // Continued border texels are tied to the chart across the seam (ties.rs): exactly, as
+        // a reparameterization, on the CPU engine; the GPU loop runs the update on the device
+        // and gets the tie at the start and end of each scale only.
+        let tie = ties::Ties::of(&pres[k])?;
+        tie.apply(&mut state.texels);
         match &mut engine {
             engine_choice::Built::Gpu(g) => gpu_loop::optimize_with(g, objective.style, &mut state, plan.end(k), lr_at, every, each).inspect(|_| {
                 let mb = g.memory_bytes() as f64 / (1u64 << 20) as f64;
                 gpu_memory_mb = Some(gpu_memory_mb.map_or(mb, |m: f64| m.max(mb)));
             }),
-            engine_choice::Built::Cpu(c) => optimize_with(c, &objective, &mut state, plan.end(k), lr_at, each),
+            engine_choice::Built::Cpu(c) => optimize_with(&mut ties::Tied::new(c, &tie), &objective, &mut state, plan.end(k), lr_at, each),
         }
         .map_err(|e| {
             // A failed loop leaves no empty output directory it created (remove_dir removes
@@ -486,6 +494,7 @@ pub fn run(opts: &Options) -> Result<Outcome> {
             }
             non_finite_loss_is_the_weights(e, &opts.weights)
         })?;
+        tie.apply(&mut state.texels);
         if k + 1 == plan.len() {
             break;
         }
