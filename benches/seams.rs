@@ -17,7 +17,7 @@
 //!
 //! Environment: `SEAMS_MESHES` (comma-separated names under assets/meshes, default
 //! spot,stanford-bunny,fandisk,rocker-arm), `SEAMS_STYLE` (default pebbles.jpg),
-//! `SEAMS_STEPS` (default 60), `DOTS_STEPS` (default 150), `ASSETS`, `CACHE`, `WEIGHTS`.
+//! `SEAMS_STEPS` (default 100), `DOTS_STEPS` (default 150), `ASSETS`, `CACHE`, `WEIGHTS`.
 //! Unwraps come from (and go to) the cache; everything else is computed in a temp dir.
 
 use std::path::{Path, PathBuf};
@@ -92,7 +92,7 @@ fn main() {
     let cache = PathBuf::from(env("CACHE", &root.join("cache").to_string_lossy()));
     let weights = PathBuf::from(env("WEIGHTS", &cache.join("weights/vgg16-imagenet.safetensors").to_string_lossy()));
     let res: u32 = env("SEAMS_RES", "256").parse().unwrap();
-    let steps: usize = env("SEAMS_STEPS", "60").parse().unwrap();
+    let steps: usize = env("SEAMS_STEPS", "100").parse().unwrap();
     let dot_steps: usize = env("DOTS_STEPS", "150").parse().unwrap();
     let pre_res: u32 = env("PRECOMPUTE_RES", "1024").parse().unwrap();
     let pre_reps: usize = env("PRECOMPUTE_REPS", "3").parse().unwrap();
