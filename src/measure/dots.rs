@@ -6,12 +6,11 @@
 //!    256-bin histogram; the dots are the smaller of the two classes.
 //! 2. Dots are the connected components of dot texels in the texel graph with at least
 //!    [`MIN_TEXELS`] texels (smaller specks are noise, not dots).
-//! 3. Per dot, the covariance of its texels' world positions; with eigenvalues λ1 ≥ λ2 ≥ λ3 the
-//!    *aspect ratio* is √(λ1/λ2) (1 for a round dot, whatever the curvature, as long as the dot
-//!    is small against it) and the *radius* 2·(λ1·λ2)^¼ (exact for a uniform disc, whose
-//!    variance is r²/4 along every axis), in texel sizes s. Border texels stand for points across
-//!    the seam that the other chart's texels also cover; the covariance is insensitive to such
-//!    duplicates, a texel count would not be.
+//! 3. Per dot, the covariance of its texels flattened onto its tangent plane
+//!    ([`flattened_covariance`]), leaving out continued border texels (they stand for points
+//!    the chart across the seam also covers; [`measure_counting`]); with eigenvalues λ1 ≥ λ2
+//!    the *aspect ratio* is √(λ1/λ2) (1 for a round dot) and the *radius* 2·(λ1·λ2)^¼ (exact
+//!    for a uniform disc, whose variance is r²/4 along every axis), in texel sizes s.
 //! 4. The figures: median aspect ratio, and the spread of the radii as their coefficient of
 //!    variation (standard deviation / mean). A surface chain that stretches or shrinks the
 //!    texture shows up as aspect ratios above the flat grid's and a wider radius spread.
@@ -75,6 +74,51 @@ pub fn otsu(values: &[f64]) -> f64 {
     (at as f64 + 0.5) / 255.0
 }
 
+/// Covariance of a point set.
+fn covariance(p: impl Iterator<Item = DVec3> + Clone) -> [[f64; 3]; 3] {
+    let k = p.clone().count() as f64;
+    let mean: DVec3 = p.clone().sum::<DVec3>() / k;
+    let mut c = [[0.0; 3]; 3];
+    for q in p {
+        let d = (q - mean).to_array();
+        for i in 0..3 {
+            for j in 0..3 {
+                c[i][j] += d[i] * d[j] / k;
+            }
+        }
+    }
+    c
+}
+
+/// Unit eigenvector of a symmetric 3×3 matrix for eigenvalue `l` (the longest cross product
+/// of two rows of A − l·I); `None` if the eigenvalue is not simple.
+fn eigenvector(a: [[f64; 3]; 3], l: f64) -> Option<DVec3> {
+    let r = |i: usize| DVec3::new(a[i][0], a[i][1], a[i][2]) - DVec3::from_array([0, 1, 2].map(|j| if i == j { l } else { 0.0 }));
+    let best = [r(0).cross(r(1)), r(0).cross(r(2)), r(1).cross(r(2))].into_iter().max_by(|x, y| x.length_squared().total_cmp(&y.length_squared()))?;
+    (best.length_squared() > 0.0).then(|| best.normalize())
+}
+
+/// Eigenvalues (descending) of a dot's texels after flattening onto its tangent plane: the
+/// plane's normal is the 3D covariance's least axis, and each texel is laid in the plane at
+/// its chord distance from the dot's centre (the texel nearest the mean) in the direction of
+/// its tangential offset (an azimuthal equidistant map). A 3D covariance alone shrinks a dot
+/// across a curved direction (a cap's points project at R·sin φ, not R·φ): round dots of
+/// radius 3.5 s painted on spot's texels at 128² measured aspect 1.10 that way.
+fn flattened_covariance(positions: &[DVec3], members: &[usize]) -> Option<[f64; 3]> {
+    let c3 = covariance(members.iter().map(|&t| positions[t]));
+    let e3 = eigen3(c3);
+    let n = eigenvector(c3, e3[2])?;
+    let mean: DVec3 = members.iter().map(|&t| positions[t]).sum::<DVec3>() / members.len() as f64;
+    let centre = members.iter().map(|&t| positions[t]).min_by(|a, b| a.distance_squared(mean).total_cmp(&b.distance_squared(mean)))?;
+    let flat = members.iter().map(|&t| {
+        let d = positions[t] - centre;
+        let tan = d - n * n.dot(d);
+        let l = tan.length();
+        if l > 0.0 { tan * (d.length() / l) } else { DVec3::ZERO }
+    });
+    Some(eigen3(covariance(flat)))
+}
+
 /// Eigenvalues of a symmetric 3×3 matrix, descending (the closed trigonometric form; one 3×3
 /// per dot does not earn a linear-algebra dependency).
 fn eigen3(a: [[f64; 3]; 3]) -> [f64; 3] {
@@ -100,6 +144,15 @@ fn eigen3(a: [[f64; 3]; 3]) -> [f64; 3] {
 /// The dot measure of per-texel colours (`texels × 3`, in [0, 1]) on texels at `positions`,
 /// adjacent by the CSR graph (`offsets`, `neighbours`), with texel size `s`.
 pub fn measure(positions: &[DVec3], offsets: &[u32], neighbours: &[u32], colours: &[f32], s: f64) -> DotMeasure {
+    measure_counting(positions, offsets, neighbours, colours, s, &vec![true; positions.len()])
+}
+
+/// [`measure`] where only the texels with `counted` set enter a dot's shape (all of them join
+/// dots): the continued border texels ([`crate::synth::ties::continued`]) stand for points the
+/// chart across the seam also covers, and counted twice they weigh a strip along every seam
+/// through a dot double, stretching it along the seam (round dots painted on spot's texels at
+/// 128²: median aspect 1.10 with them, see docs/measures.md).
+pub fn measure_counting(positions: &[DVec3], offsets: &[u32], neighbours: &[u32], colours: &[f32], s: f64, counted: &[bool]) -> DotMeasure {
     let n = positions.len();
     let lum: Vec<f64> = (0..n)
         .map(|t| 0.2126 * colours[3 * t] as f64 + 0.7152 * colours[3 * t + 1] as f64 + 0.0722 * colours[3 * t + 2] as f64)
@@ -128,23 +181,11 @@ pub fn measure(positions: &[DVec3], offsets: &[u32], neighbours: &[u32], colours
                 }
             }
         }
+        members.retain(|&t| counted[t]);
         if members.len() < MIN_TEXELS {
             continue;
         }
-        let mean: DVec3 = members.iter().map(|&t| positions[t]).sum::<DVec3>() / members.len() as f64;
-        let mut c = [[0.0; 3]; 3];
-        for &t in &members {
-            let d = (positions[t] - mean).to_array();
-            for i in 0..3 {
-                for j in 0..3 {
-                    c[i][j] += d[i] * d[j] / members.len() as f64;
-                }
-            }
-        }
-        let e = eigen3(c);
-        if !(e[1] > 0.0) {
-            continue;
-        }
+        let Some(e) = flattened_covariance(positions, &members) else { continue };
         aspects.push((e[0] / e[1]).sqrt());
         radii.push(2.0 * (e[0] * e[1]).sqrt().sqrt() / s);
     }
@@ -177,5 +218,5 @@ pub fn of_texture(pre: &crate::precompute::Precompute, img: &crate::synth::image
     if pos.len() != t.texel_pixel.len() || off.len() != pos.len() + 1 || nb.iter().any(|&j| j as usize >= pos.len()) {
         return Err(Error::input(pre.path(), "texel sections are inconsistent"));
     }
-    Ok(measure(&pos, off, nb, &colours, s))
+    Ok(measure_counting(&pos, off, nb, &colours, s, &crate::synth::ties::continued(pre)?))
 }

@@ -36,6 +36,33 @@ pub struct Ties {
 /// Slack for "inside the pixel's square" (pixels): round-off of a barycentric point.
 const SQUARE_EPS: f64 = 1e-6;
 
+/// Which texels are continued border texels (their point, mapped to UV through its own face,
+/// lies outside their pixel's square): they stand for surface points that the texels of the
+/// chart across the seam also cover.
+pub fn continued(pre: &Precompute) -> Result<Vec<bool>> {
+    let tables = pre.tables();
+    let (w, h) = (tables.width as f64, tables.height as f64);
+    let face = pre.get::<u32>("texel_triangle")?;
+    let bary = pre.get::<f64>("texel_barycentric")?;
+    let mesh = pre.mesh();
+    if face.len() != tables.texel_pixel.len() || bary.len() != 3 * face.len() || face.iter().any(|&f| f as usize >= mesh.triangles.len()) {
+        return Err(crate::error::Error::input(pre.path(), "texel sections are inconsistent"));
+    }
+    Ok(tables
+        .texel_pixel
+        .iter()
+        .enumerate()
+        .map(|(t, p)| {
+            let uv = mesh.uv_corners(face[t] as usize);
+            let b = &bary[3 * t..3 * t + 3];
+            let x = (uv[0].x * b[0] + uv[1].x * b[1] + uv[2].x * b[2]) * w;
+            let y = (1.0 - (uv[0].y * b[0] + uv[1].y * b[1] + uv[2].y * b[2])) * h;
+            let (px, py) = (p[0] as f64, p[1] as f64);
+            !(x >= px - SQUARE_EPS && x <= px + 1.0 + SQUARE_EPS && y >= py - SQUARE_EPS && y <= py + 1.0 + SQUARE_EPS)
+        })
+        .collect())
+}
+
 impl Ties {
     /// The ties of a precompute file's level-0 texels.
     pub fn of(pre: &Precompute) -> Result<Ties> {
@@ -59,13 +86,7 @@ impl Ties {
             let v = uv[0].y * b[0] + uv[1].y * b[1] + uv[2].y * b[2];
             (u * w as f64, (1.0 - v) * h as f64)
         };
-        let continued: Vec<bool> = (0..n)
-            .map(|t| {
-                let (x, y) = pos(t);
-                let (px, py) = (pixel[t][0] as f64, pixel[t][1] as f64);
-                !(x >= px - SQUARE_EPS && x <= px + 1.0 + SQUARE_EPS && y >= py - SQUARE_EPS && y <= py + 1.0 + SQUARE_EPS)
-            })
-            .collect();
+        let continued = continued(pre)?;
         let mut ties = Ties::default();
         for t in (0..n).filter(|&t| continued[t]) {
             let (x, y) = pos(t);
