@@ -73,7 +73,8 @@ fn engine_gpu_runs_resumes_and_auto_avoids_cpu_adapters() {
     // The same run on the CPU engine: the same losses within float tolerance (4 steps from the
     // seeded start need not lower the loss at lr 0.1; equality with the CPU engine is the check).
     let c = tmp.path().join("c");
-    let jc = json(&run(args(&c, "4", "cpu", &[]), &[]));
+    // (--untied: the GPU loop does not tie border texels yet, synth::ties.)
+    let jc = json(&run(args(&c, "4", "cpu", &["--untied"]), &[]));
     assert_eq!(jc["engine"], "cpu");
     let rel = |k: &str| (ja[k].as_f64().unwrap() - jc[k].as_f64().unwrap()).abs() / jc[k].as_f64().unwrap();
     assert!(rel("initial_loss") < 1e-5 && rel("final_loss") < 1e-3, "gpu {ja}\ncpu {jc}");

@@ -68,6 +68,10 @@ pub struct Args {
     /// Continue from OUT/checkpoint.safetensors if it is there (same inputs and settings).
     #[arg(long)]
     pub resume: bool,
+    /// Optimize continued border texels freely on the CPU engine too, instead of tying them to
+    /// the chart across the seam (what the GPU engine does today; for comparing the two).
+    #[arg(long)]
+    pub untied: bool,
     /// Write a checkpoint every N steps (0: only at the end).
     #[arg(long, default_value_t = 50)]
     pub checkpoint_every: usize,
@@ -155,6 +159,7 @@ pub fn main(args: Args) -> Result<serde_json::Value> {
     };
     opts.style_scale = args.style_scale;
     opts.exr = args.exr;
+    opts.untied = args.untied;
     opts.resume = args.resume;
     opts.checkpoint_every = args.checkpoint_every;
     opts.progress = !args.quiet;

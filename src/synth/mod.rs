@@ -60,6 +60,8 @@ pub struct Options {
     pub out: PathBuf,
     pub exr: bool,
     pub resume: bool,
+    /// No border ties in the CPU loop (`--untied`; see [`ties`]).
+    pub untied: bool,
     /// Write a checkpoint every this many steps (and at the end); 0: only at the end.
     pub checkpoint_every: usize,
     /// Show a progress bar on stderr.
@@ -107,6 +109,7 @@ impl Options {
             out,
             exr: false,
             resume: false,
+            untied: false,
             checkpoint_every: 50,
             progress: true,
             plan: None,
@@ -418,6 +421,8 @@ pub fn run(opts: &Options) -> Result<Outcome> {
             Some(c) => c.texels.clone(), // style transfer starts from the content
             None => initial_texels(count(0), opts.seed),
         };
+        let mut texels = texels;
+        ties::Ties::of(&pres[0])?.apply(&mut texels);
         Checkpoint::fresh(texels, print)
     };
     // After every input check: probing the device loads the Vulkan drivers, which may print
@@ -440,6 +445,7 @@ pub fn run(opts: &Options) -> Result<Outcome> {
     let mut engine;
     let mut content_targets;
     let mut gpu_memory_mb: Option<f64> = None;
+    let mut tied_texels;
     loop {
         let k = state.scale;
         let tables_k = pres[k].tables();
@@ -476,14 +482,15 @@ pub fn run(opts: &Options) -> Result<Outcome> {
         let lr_at = |s: usize| plan.lr(opts.lr, &opts.milestones, s);
         // Continued border texels are tied to the chart across the seam (ties.rs): exactly, as
         // a reparameterization, on the CPU engine; the GPU loop runs the update on the device
-        // and gets the tie at the start and end of each scale only.
+        // and gets the tie only at a fresh start and in what it hands on (the next scale, the
+        // written texture).
         let tie = ties::Ties::of(&pres[k])?;
-        tie.apply(&mut state.texels);
         match &mut engine {
             engine_choice::Built::Gpu(g) => gpu_loop::optimize_with(g, objective.style, &mut state, plan.end(k), lr_at, every, each).inspect(|_| {
                 let mb = g.memory_bytes() as f64 / (1u64 << 20) as f64;
                 gpu_memory_mb = Some(gpu_memory_mb.map_or(mb, |m: f64| m.max(mb)));
             }),
+            engine_choice::Built::Cpu(c) if opts.untied => optimize_with(c, &objective, &mut state, plan.end(k), lr_at, each),
             engine_choice::Built::Cpu(c) => optimize_with(&mut ties::Tied::new(c, &tie), &objective, &mut state, plan.end(k), lr_at, each),
         }
         .map_err(|e| {
@@ -494,7 +501,10 @@ pub fn run(opts: &Options) -> Result<Outcome> {
             }
             non_finite_loss_is_the_weights(e, &opts.weights)
         })?;
-        tie.apply(&mut state.texels);
+        // What this scale hands on is the tied texture (the state keeps its own values, so a
+        // resumed run continues exactly as a straight one).
+        tied_texels = state.texels.clone();
+        tie.apply(&mut tied_texels);
         if k + 1 == plan.len() {
             break;
         }
@@ -505,7 +515,7 @@ pub fn run(opts: &Options) -> Result<Outcome> {
         let fallback = initial_texels(count(k + 1), opts.seed);
         let (texels, st) = transfer::transfer(
             &pyramid::layout(coarse, &cc),
-            &state.texels,
+            &tied_texels,
             &pyramid::layout(fine, &fc),
             &neighbours,
             &fallback,
@@ -536,19 +546,19 @@ pub fn run(opts: &Options) -> Result<Outcome> {
     let (final_loss, final_parts) = match content_targets.as_ref().zip(opts.content.as_ref()) {
         Some((f, c)) => {
             let objective = Objective { style: final_targets, content: Some(Content { features: f, weight: c.weight }) };
-            let mut g = vec![0.0f32; state.texels.len()];
-            let l = engine.as_dyn().loss_grad(&state.texels, &objective, &mut g)?;
+            let mut g = vec![0.0f32; tied_texels.len()];
+            let l = engine.as_dyn().loss_grad(&tied_texels, &objective, &mut g)?;
             (l.total, Some([l.style, l.content]))
         }
         None => {
-            let final_grams = engine.as_dyn().grams(&state.texels)?;
+            let final_grams = engine.as_dyn().grams(&tied_texels)?;
             (final_grams.iter().zip(final_targets).map(|(g, t)| g.mse(t)).sum::<f64>() / final_targets.len() as f64, None)
         }
     };
     let initial_loss = state.losses.first().copied().unwrap_or(final_loss);
 
     // Outputs.
-    let img = gutter_fill::texture(pre, &state.texels)?;
+    let img = gutter_fill::texture(pre, &tied_texels)?;
     let png = image_io::png_bytes(&img)?;
     let texture = atomic::write_bytes(opts.out.join("texture.png"), &png)?;
     let exr = if opts.exr { Some(atomic::write_bytes(opts.out.join("texture.exr"), &image_io::exr_bytes(&img)?)?) } else { None };
