@@ -15,6 +15,8 @@
 //! steps, clamp to [0, 1] after every step. Unused texels are not optimized (they are not in
 //! the tables); the written texture fills the gutter around each chart from across the seam
 //! ([`gutter_fill`]) and the rest by dilation.
+//! - [`ties`]: continued border texels tied to the chart across the seam (a reparameterization
+//!   of the optimized texels; exact on the CPU engine).
 //! - [`content`]: style transfer (`--content`): the content texels and their outputs.
 
 pub mod adam;
@@ -29,6 +31,7 @@ pub mod memory;
 pub mod plot;
 pub mod pyramid;
 pub mod transfer;
+pub mod ties;
 
 use crate::atomic;
 use crate::engine::{Content, CpuEngine, Domain, Engine, Gram, LayerSet, Network, Objective};
@@ -57,6 +60,8 @@ pub struct Options {
     pub out: PathBuf,
     pub exr: bool,
     pub resume: bool,
+    /// No border ties in the CPU loop (`--untied`; see [`ties`]).
+    pub untied: bool,
     /// Write a checkpoint every this many steps (and at the end); 0: only at the end.
     pub checkpoint_every: usize,
     /// Coarse-to-fine: resolutions and steps per scale (the last = the tables' own resolution);
@@ -102,6 +107,7 @@ impl Options {
             out,
             exr: false,
             resume: false,
+            untied: false,
             checkpoint_every: 50,
             plan: None,
             style_texel_size: None,
@@ -417,6 +423,8 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
             Some(c) => c.texels.clone(), // style transfer starts from the content
             None => initial_texels(count(0), opts.seed),
         };
+        let mut texels = texels;
+        ties::Ties::of(&pres[0])?.apply(&mut texels);
         Checkpoint::fresh(texels, print)
     };
     // After every input check: probing the device loads the Vulkan drivers, which may print
@@ -434,6 +442,7 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
     let mut engine;
     let mut content_targets;
     let mut gpu_memory_mb: Option<f64> = None;
+    let mut tied_texels;
     loop {
         let k = state.scale;
         let tables_k = pres[k].tables();
@@ -471,12 +480,18 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
             Ok(())
         };
         let lr_at = |s: usize| plan.lr(opts.lr, &opts.milestones, s);
+        // Continued border texels are tied to the chart across the seam (ties.rs): exactly, as
+        // a reparameterization, on the CPU engine; the GPU loop runs the update on the device
+        // and gets the tie only at a fresh start and in what it hands on (the next scale, the
+        // written texture).
+        let tie = ties::Ties::of(&pres[k])?;
         match &mut engine {
             engine_choice::Built::Gpu(g) => gpu_loop::optimize_with(g, objective.style, &mut state, plan.end(k), lr_at, every, each).inspect(|_| {
                 let mb = g.memory_bytes() as f64 / (1u64 << 20) as f64;
                 gpu_memory_mb = Some(gpu_memory_mb.map_or(mb, |m: f64| m.max(mb)));
             }),
-            engine_choice::Built::Cpu(c) => optimize_with(c, &objective, &mut state, plan.end(k), lr_at, each),
+            engine_choice::Built::Cpu(c) if opts.untied => optimize_with(c, &objective, &mut state, plan.end(k), lr_at, each),
+            engine_choice::Built::Cpu(c) => optimize_with(&mut ties::Tied::new(c, &tie), &objective, &mut state, plan.end(k), lr_at, each),
         }
         .map_err(|e| {
             // A failed loop leaves no empty output directory it created (remove_dir removes
@@ -486,6 +501,10 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
             }
             non_finite_loss_is_the_weights(e, &opts.weights)
         })?;
+        // What this scale hands on is the tied texture (the state keeps its own values, so a
+        // resumed run continues exactly as a straight one).
+        tied_texels = state.texels.clone();
+        tie.apply(&mut tied_texels);
         if k + 1 == plan.len() {
             break;
         }
@@ -496,7 +515,7 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
         let fallback = initial_texels(count(k + 1), opts.seed);
         let (texels, st) = transfer::transfer(
             &pyramid::layout(coarse, &cc),
-            &state.texels,
+            &tied_texels,
             &pyramid::layout(fine, &fc),
             &neighbours,
             &fallback,
@@ -523,19 +542,19 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
     let (final_loss, final_parts) = match content_targets.as_ref().zip(opts.content.as_ref()) {
         Some((f, c)) => {
             let objective = Objective { style: final_targets, content: Some(Content { features: f, weight: c.weight }) };
-            let mut g = vec![0.0f32; state.texels.len()];
-            let l = engine.as_dyn().loss_grad(&state.texels, &objective, &mut g)?;
+            let mut g = vec![0.0f32; tied_texels.len()];
+            let l = engine.as_dyn().loss_grad(&tied_texels, &objective, &mut g)?;
             (l.total, Some([l.style, l.content]))
         }
         None => {
-            let final_grams = engine.as_dyn().grams(&state.texels)?;
+            let final_grams = engine.as_dyn().grams(&tied_texels)?;
             (final_grams.iter().zip(final_targets).map(|(g, t)| g.mse(t)).sum::<f64>() / final_targets.len() as f64, None)
         }
     };
     let initial_loss = state.losses.first().copied().unwrap_or(final_loss);
 
     // Outputs.
-    let img = gutter_fill::texture(pre, &state.texels)?;
+    let img = gutter_fill::texture(pre, &tied_texels)?;
     let png = image_io::png_bytes(&img)?;
     let texture = atomic::write_bytes(opts.out.join("texture.png"), &png)?;
     let exr = if opts.exr { Some(atomic::write_bytes(opts.out.join("texture.exr"), &image_io::exr_bytes(&img)?)?) } else { None };
