@@ -69,8 +69,8 @@ pub struct Args {
     /// Continue from OUT/checkpoint.safetensors if it is there (same inputs and settings).
     #[arg(long)]
     pub resume: bool,
-    /// Optimize continued border texels freely on the CPU engine too, instead of tying them to
-    /// the chart across the seam (what the GPU engine does today; for comparing the two).
+    /// Optimize continued border texels freely instead of tying them to the chart across the
+    /// seam (for comparisons; on the GPU engine this keeps Adam on the device).
     #[arg(long)]
     pub untied: bool,
     /// Write a checkpoint every N steps (0: only at the end).

@@ -60,7 +60,8 @@ pub struct Options {
     pub out: PathBuf,
     pub exr: bool,
     pub resume: bool,
-    /// No border ties in the CPU loop (`--untied`; see [`ties`]).
+    /// No border ties (`--untied`; see [`ties`]): continued border texels optimized freely, and
+    /// on the GPU engine the whole step on the device.
     pub untied: bool,
     /// Write a checkpoint every this many steps (and at the end); 0: only at the end.
     pub checkpoint_every: usize,
@@ -290,6 +291,10 @@ fn fingerprint(opts: &Options, pre: &Precompute, layers: &[String], content: Opt
     if let Some(x) = opts.style_texel_size {
         k.f64("style_texel_size", x);
     }
+    // Free border texels optimize another function: such a run never resumes a tied one.
+    if opts.untied {
+        k.str("border", "free");
+    }
     // Style transfer: the content texels themselves (whatever their source) and the term.
     if let (Some(c), Some(texels)) = (&opts.content, content) {
         k.str("content_kind", c.source.kind());
@@ -481,15 +486,24 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
         };
         let lr_at = |s: usize| plan.lr(opts.lr, &opts.milestones, s);
         // Continued border texels are tied to the chart across the seam (ties.rs): exactly, as
-        // a reparameterization, on the CPU engine; the GPU loop runs the update on the device
-        // and gets the tie only at a fresh start and in what it hands on (the next scale, the
-        // written texture).
+        // a reparameterization, on either engine, so both optimize the same function. The tie
+        // is applied on the host, so a tied GPU run takes the host loop: each step sends the
+        // texels and reads back the gradient (6 floats a texel, a few ms at 1024² on PCIe) and
+        // Adam runs on the host, bit for bit the on-device Adam (tests/engine_gpu.rs). With
+        // `--untied`, or tables without continued texels, the whole step stays on the device.
         let tie = ties::Ties::of(&pres[k])?;
+        let untied = opts.untied || tie.texel.is_empty();
         match &mut engine {
-            engine_choice::Built::Gpu(g) => gpu_loop::optimize_with(g, objective.style, &mut state, plan.end(k), lr_at, every, each).inspect(|_| {
+            engine_choice::Built::Gpu(g) => {
+                let r = if untied {
+                    gpu_loop::optimize_with(g, objective.style, &mut state, plan.end(k), lr_at, every, each)
+                } else {
+                    optimize_with(&mut ties::Tied::new(&mut *g, &tie), &objective, &mut state, plan.end(k), lr_at, each)
+                };
                 let mb = g.memory_bytes() as f64 / (1u64 << 20) as f64;
                 gpu_memory_mb = Some(gpu_memory_mb.map_or(mb, |m: f64| m.max(mb)));
-            }),
+                r
+            }
             engine_choice::Built::Cpu(c) if opts.untied => optimize_with(c, &objective, &mut state, plan.end(k), lr_at, each),
             engine_choice::Built::Cpu(c) => optimize_with(&mut ties::Tied::new(c, &tie), &objective, &mut state, plan.end(k), lr_at, each),
         }
