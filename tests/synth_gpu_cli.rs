@@ -54,9 +54,10 @@ fn engine_gpu_runs_resumes_and_auto_avoids_cpu_adapters() {
     };
     let run = |a: Vec<String>, env: &[(&str, &str)]| synth(&a.iter().map(String::as_str).collect::<Vec<_>>(), env);
 
-    // Four steps straight, and two + a resume to four: the same texture, bit for bit.
+    // Four steps straight, and two + a resume to four: the same texture, bit for bit (untied:
+    // the whole step on the device, with its texel and moment syncs at checkpoints).
     let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
-    let o = run(args(&a, "4", "gpu", &[]), &[]);
+    let o = run(args(&a, "4", "gpu", &["--untied"]), &[]);
     let ja = json(&o);
     assert_eq!(ja["engine"], "gpu", "{ja}");
     let adapter = ja["adapter"].as_str().expect("adapter named").to_string();
@@ -64,8 +65,8 @@ fn engine_gpu_runs_resumes_and_auto_avoids_cpu_adapters() {
     let loud: Vec<String> = args(&tmp.path().join("loud"), "1", "gpu", &[]).into_iter().filter(|a| a != "--quiet").collect();
     let o = run(loud, &[]);
     assert!(String::from_utf8_lossy(&o.stderr).contains(&format!("synth: engine gpu on {adapter}")), "stderr names the adapter");
-    json(&run(args(&b, "2", "gpu", &[]), &[]));
-    let jb = json(&run(args(&b, "4", "gpu", &["--resume"]), &[]));
+    json(&run(args(&b, "2", "gpu", &["--untied"]), &[]));
+    let jb = json(&run(args(&b, "4", "gpu", &["--untied", "--resume"]), &[]));
     assert_eq!(jb["steps_run"], 2);
     assert_eq!(std::fs::read(a.join("texture.png")).unwrap(), std::fs::read(b.join("texture.png")).unwrap());
     let csv = |d: &Path| std::fs::read_to_string(d.join("loss.csv")).unwrap();
@@ -73,11 +74,16 @@ fn engine_gpu_runs_resumes_and_auto_avoids_cpu_adapters() {
     // The same run on the CPU engine: the same losses within float tolerance (4 steps from the
     // seeded start need not lower the loss at lr 0.1; equality with the CPU engine is the check).
     let c = tmp.path().join("c");
-    // (--untied: the GPU loop does not tie border texels yet, synth::ties.)
     let jc = json(&run(args(&c, "4", "cpu", &["--untied"]), &[]));
     assert_eq!(jc["engine"], "cpu");
-    let rel = |k: &str| (ja[k].as_f64().unwrap() - jc[k].as_f64().unwrap()).abs() / jc[k].as_f64().unwrap();
-    assert!(rel("initial_loss") < 1e-5 && rel("final_loss") < 1e-3, "gpu {ja}\ncpu {jc}");
+    let rel = |ja: &serde_json::Value, jc: &serde_json::Value, k: &str| (ja[k].as_f64().unwrap() - jc[k].as_f64().unwrap()).abs() / jc[k].as_f64().unwrap();
+    assert!(rel(&ja, &jc, "initial_loss") < 1e-5 && rel(&ja, &jc, "final_loss") < 1e-3, "gpu {ja}\ncpu {jc}");
+    // Tied (the default): the GPU run takes the host loop through synth::ties, as the CPU one.
+    let (d, e) = (tmp.path().join("tied-gpu"), tmp.path().join("tied-cpu"));
+    let jd = json(&run(args(&d, "4", "gpu", &[]), &[]));
+    let je = json(&run(args(&e, "4", "cpu", &[]), &[]));
+    assert!(rel(&jd, &je, "initial_loss") < 1e-5 && rel(&jd, &je, "final_loss") < 1e-3, "tied gpu {jd}\ncpu {je}");
+    assert!(rel(&jd, &ja, "final_loss") > 1e-6, "the tie changes the run: tied {jd}\nuntied {ja}");
 
     // auto: the GPU engine only on a hardware adapter (lavapipe is a CPU adapter).
     let hardware = GpuContext::new(AdapterPolicy::HardwareOnly).unwrap().is_some();
