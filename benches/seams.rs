@@ -42,7 +42,7 @@ fn env(name: &str, default: &str) -> String {
 
 fn unwrapped(assets: &Path, cache: &Path, name: &str, res: u32) -> Mesh {
     let input = assets.join("meshes").join(format!("{name}.obj"));
-    let o = unwrap::run(&input, &UnwrapOptions { resolution: res, ..Default::default() }, cache).expect("unwrap");
+    let o = unwrap::run(&unwrap::Options { input: input.clone(), unwrap: UnwrapOptions { resolution: res, ..Default::default() }, cache_root: cache.to_path_buf() }).expect("unwrap");
     surftex::mesh::load(&o.entry.obj).expect("load unwrapped mesh")
 }
 

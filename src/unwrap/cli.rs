@@ -1,6 +1,6 @@
 //! The `unwrap` binary's arguments, and its summary on stderr.
 
-use super::{run_with, Outcome, UnwrapOptions};
+use super::{run_with, Options, Outcome, UnwrapOptions};
 use crate::cli::Terminal;
 use crate::error::Result;
 use crate::stage::Progress;
@@ -27,10 +27,13 @@ pub struct Args {
 }
 
 pub fn main(args: Args) -> Result<Outcome> {
-    let options = UnwrapOptions { resolution: args.resolution, padding: args.padding, keep_uvs: args.keep_uvs };
-    let root = crate::cache::cache_root(args.cache_dir.as_deref());
+    let options = Options {
+        input: args.mesh.clone(),
+        unwrap: UnwrapOptions { resolution: args.resolution, padding: args.padding, keep_uvs: args.keep_uvs },
+        cache_root: crate::cache::cache_root(args.cache_dir.as_deref()),
+    };
     let term = Terminal::notes();
-    let out = run_with(&args.mesh, &options, &root, &term)?;
+    let out = run_with(&options, &term)?;
     let r = &out.report;
     if out.reused {
         term.note(&format!("unwrap: reusing cache entry {}", out.entry.dir.display()));

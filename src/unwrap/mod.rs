@@ -263,13 +263,23 @@ pub fn build_report(key: &str, input: &Path, load: &LoadReport, u: &Unwrapped, o
     }
 }
 
+/// What the unwrap stage runs on: the mesh file, the unwrap's parameters (what its cache key
+/// holds), and the cache it writes to.
+#[derive(Clone, Debug)]
+pub struct Options {
+    pub input: std::path::PathBuf,
+    pub unwrap: UnwrapOptions,
+    pub cache_root: std::path::PathBuf,
+}
+
 /// Run the stage: load, unwrap, write (or reuse) the cache entry under `cache_root`, silently.
-pub fn run(input: &Path, options: &UnwrapOptions, cache_root: &Path) -> Result<Outcome> {
-    run_with(input, options, cache_root, &crate::stage::Silent)
+pub fn run(opts: &Options) -> Result<Outcome> {
+    run_with(opts, &crate::stage::Silent)
 }
 
 /// [`run`], telling `progress` what it finds on the way (a damaged entry, loader notes).
-pub fn run_with(input: &Path, options: &UnwrapOptions, cache_root: &Path, progress: &dyn crate::stage::Progress) -> Result<Outcome> {
+pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result<Outcome> {
+    let (input, options, cache_root) = (opts.input.as_path(), &opts.unwrap, opts.cache_root.as_path());
     let t_start = Instant::now();
     options.validate()?;
     crate::cli::require_utf8("--cache-dir", cache_root)?;
