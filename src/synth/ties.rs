@@ -22,7 +22,8 @@
 
 use crate::engine::{Engine, Gram, Loss, Objective};
 use crate::error::Result;
-use crate::precompute::Precompute;
+use crate::precompute::trace::SurfacePoint;
+use crate::precompute::{taps, Precompute};
 use crate::tables::CORNERS;
 
 /// The tie of one resolution's tables: tied texels ascending, each with its corners (texel,
@@ -36,10 +37,9 @@ pub struct Ties {
 /// Slack for "inside the pixel's square" (pixels): round-off of a barycentric point.
 const SQUARE_EPS: f64 = 1e-6;
 
-/// Which texels are continued border texels (their point, mapped to UV through its own face,
-/// lies outside their pixel's square): they stand for surface points that the texels of the
-/// chart across the seam also cover.
-pub fn continued(pre: &Precompute) -> Result<Vec<bool>> {
+/// Pixel-space position (x right, y down; texel t's square is [px, px+1] × [py, py+1]) of
+/// every texel's point, through its own face.
+fn positions(pre: &Precompute) -> Result<Vec<(f64, f64)>> {
     let tables = pre.tables();
     let (w, h) = (tables.width as f64, tables.height as f64);
     let face = pre.get::<u32>("texel_triangle")?;
@@ -48,15 +48,26 @@ pub fn continued(pre: &Precompute) -> Result<Vec<bool>> {
     if face.len() != tables.texel_pixel.len() || bary.len() != 3 * face.len() || face.iter().any(|&f| f as usize >= mesh.triangles.len()) {
         return Err(crate::error::Error::input(pre.path(), "texel sections are inconsistent"));
     }
-    Ok(tables
-        .texel_pixel
-        .iter()
-        .enumerate()
-        .map(|(t, p)| {
+    Ok((0..face.len())
+        .map(|t| {
             let uv = mesh.uv_corners(face[t] as usize);
             let b = &bary[3 * t..3 * t + 3];
             let x = (uv[0].x * b[0] + uv[1].x * b[1] + uv[2].x * b[2]) * w;
             let y = (1.0 - (uv[0].y * b[0] + uv[1].y * b[1] + uv[2].y * b[2])) * h;
+            (x, y)
+        })
+        .collect())
+}
+
+/// Which texels are continued border texels (their point, mapped to UV through its own face,
+/// lies outside their pixel's square): they stand for surface points that the texels of the
+/// chart across the seam also cover.
+pub fn continued(pre: &Precompute) -> Result<Vec<bool>> {
+    let pixel = pre.tables().texel_pixel;
+    Ok(positions(pre)?
+        .into_iter()
+        .zip(pixel)
+        .map(|((x, y), p)| {
             let (px, py) = (p[0] as f64, p[1] as f64);
             !(x >= px - SQUARE_EPS && x <= px + 1.0 + SQUARE_EPS && y >= py - SQUARE_EPS && y <= py + 1.0 + SQUARE_EPS)
         })
@@ -64,59 +75,29 @@ pub fn continued(pre: &Precompute) -> Result<Vec<bool>> {
 }
 
 impl Ties {
-    /// The ties of a precompute file's level-0 texels.
+    /// The ties of a precompute file's level-0 texels: each continued texel's corners are the
+    /// level-0 taps' bilinear lookup ([`taps::Lookup::bilinear`]) of its point, with continued
+    /// texels kept out of the corners (they are given no chart).
     pub fn of(pre: &Precompute) -> Result<Ties> {
         let tables = pre.tables();
-        let (w, h) = (tables.width as usize, tables.height as usize);
-        let pixel = tables.texel_pixel;
-        let n = pixel.len();
+        let (w, h) = (tables.width, tables.height);
         let face = pre.get::<u32>("texel_triangle")?;
         let bary = pre.get::<f64>("texel_barycentric")?;
-        let chart = pre.get::<u32>("mesh_face_chart")?;
+        let face_chart = pre.get::<u32>("mesh_face_chart")?;
         let mesh = pre.mesh();
-        let mut at_pixel = vec![u32::MAX; w * h];
-        for (t, p) in pixel.iter().enumerate() {
-            at_pixel[p[1] as usize * w + p[0] as usize] = t as u32;
-        }
-        // Pixel-space position of each texel's point through its own face.
-        let pos = |t: usize| {
-            let uv = mesh.uv_corners(face[t] as usize);
-            let b = &bary[3 * t..3 * t + 3];
-            let u = uv[0].x * b[0] + uv[1].x * b[1] + uv[2].x * b[2];
-            let v = uv[0].y * b[0] + uv[1].y * b[1] + uv[2].y * b[2];
-            (u * w as f64, (1.0 - v) * h as f64)
-        };
         let continued = continued(pre)?;
+        let mut at_pixel = vec![u32::MAX; w as usize * h as usize];
+        for (t, p) in tables.texel_pixel.iter().enumerate() {
+            at_pixel[p[1] as usize * w as usize + p[0] as usize] = t as u32;
+        }
+        let texel_chart: Vec<u32> = (0..face.len()).map(|t| if continued[t] { u32::MAX } else { face_chart[face[t] as usize] }).collect();
+        let look = taps::Lookup { mesh: &mesh, width: w, height: h, at_pixel: &at_pixel, face_chart: &face_chart, texel_chart: &texel_chart };
         let mut ties = Ties::default();
-        for t in (0..n).filter(|&t| continued[t]) {
-            let (x, y) = pos(t);
-            let (x, y) = (x - 0.5, y - 0.5);
-            if !x.is_finite() || !y.is_finite() {
-                continue;
-            }
-            let (x0, y0) = (x.floor(), y.floor());
-            let (fx, fy) = (x - x0, y - y0);
-            let want = chart[face[t] as usize];
-            let mut c = [(0u32, 0f64); CORNERS];
-            let mut sum = 0.0;
-            for (k, (ox, oy, wt)) in [(0.0, 0.0, (1.0 - fx) * (1.0 - fy)), (1.0, 0.0, fx * (1.0 - fy)), (0.0, 1.0, (1.0 - fx) * fy), (1.0, 1.0, fx * fy)]
-                .into_iter()
-                .enumerate()
-            {
-                let (cx, cy) = (x0 + ox, y0 + oy);
-                if wt <= 0.0 || cx < 0.0 || cy < 0.0 || cx >= w as f64 || cy >= h as f64 {
-                    continue;
-                }
-                let s = at_pixel[cy as usize * w + cx as usize];
-                if s == u32::MAX || continued[s as usize] || chart[face[s as usize] as usize] != want {
-                    continue;
-                }
-                c[k] = (s, wt);
-                sum += wt;
-            }
-            if sum > 0.0 {
+        for t in (0..face.len()).filter(|&t| continued[t]) {
+            let point = SurfacePoint { face: face[t], bary: [bary[3 * t], bary[3 * t + 1], bary[3 * t + 2]] };
+            if let Some(c) = look.bilinear(point) {
                 ties.texel.push(t as u32);
-                ties.corners.push(c.map(|(s, wt)| if wt > 0.0 { (s, (wt / sum) as f32) } else { (0, 0.0) }));
+                ties.corners.push(c.map(|(s, wt)| if s != u32::MAX && wt > 0.0 { (s, wt as f32) } else { (0, 0.0) }));
             }
         }
         Ok(ties)
