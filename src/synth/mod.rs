@@ -405,6 +405,9 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
     };
     let print = fingerprint(opts, pre, &net.chosen_names(), content.as_ref().map(|c| &c.texels[..]))?;
     let count = |i: usize| pres[i].tables().levels[0].count;
+    // The border ties of every scale (ties.rs), built once: the fresh start, each scale's loop
+    // and what each scale hands on use them.
+    let ties = pres.iter().map(ties::Ties::of).collect::<Result<Vec<_>>>()?;
     let total = plan.total();
     let ckpt_path = opts.out.join("checkpoint.safetensors");
 
@@ -429,7 +432,7 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
             None => initial_texels(count(0), opts.seed),
         };
         let mut texels = texels;
-        ties::Ties::of(&pres[0])?.apply(&mut texels);
+        ties[0].apply(&mut texels);
         Checkpoint::fresh(texels, print)
     };
     // After every input check: probing the device loads the Vulkan drivers, which may print
@@ -491,21 +494,21 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
         // texels and reads back the gradient (6 floats a texel, a few ms at 1024² on PCIe) and
         // Adam runs on the host, bit for bit the on-device Adam (tests/engine_gpu.rs). With
         // `--untied`, or tables without continued texels, the whole step stays on the device.
-        let tie = ties::Ties::of(&pres[k])?;
+        let tie = &ties[k];
         let untied = opts.untied || tie.texel.is_empty();
         match &mut engine {
             engine_choice::Built::Gpu(g) => {
                 let r = if untied {
                     gpu_loop::optimize_with(g, objective.style, &mut state, plan.end(k), lr_at, every, each)
                 } else {
-                    optimize_with(&mut ties::Tied::new(&mut *g, &tie), &objective, &mut state, plan.end(k), lr_at, each)
+                    optimize_with(&mut ties::Tied::new(&mut *g, tie), &objective, &mut state, plan.end(k), lr_at, each)
                 };
                 let mb = g.memory_bytes() as f64 / (1u64 << 20) as f64;
                 gpu_memory_mb = Some(gpu_memory_mb.map_or(mb, |m: f64| m.max(mb)));
                 r
             }
             engine_choice::Built::Cpu(c) if opts.untied => optimize_with(c, &objective, &mut state, plan.end(k), lr_at, each),
-            engine_choice::Built::Cpu(c) => optimize_with(&mut ties::Tied::new(c, &tie), &objective, &mut state, plan.end(k), lr_at, each),
+            engine_choice::Built::Cpu(c) => optimize_with(&mut ties::Tied::new(c, tie), &objective, &mut state, plan.end(k), lr_at, each),
         }
         .map_err(|e| {
             // A failed loop leaves no empty output directory it created (remove_dir removes
