@@ -201,7 +201,7 @@ pub fn preprocess_backward(p: Preprocessing, dinput: &[f32], drgb: &mut [f32]) {
 }
 
 /// Per network-input channel: input = src · scale + offset.
-fn affine(p: Preprocessing) -> ([f32; 3], [f32; 3]) {
+pub(crate) fn affine(p: Preprocessing) -> ([f32; 3], [f32; 3]) {
     match p {
         Preprocessing::CaffeBgr => ([255.0; 3], [-103.939, -116.779, -123.68]),
         Preprocessing::TorchRgb => {

@@ -64,6 +64,12 @@ pub struct GpuEngine {
     adam_params: wgpu::Buffer,
     /// Where each step's losses are read back (made once, like everything a step uses).
     loss_staging: wgpu::Buffer,
+    /// Where [`Engine::loss_grad`] reads the losses and the texel gradient back: made at its
+    /// first call (host loops only), then reused every step.
+    grad_staging: Option<wgpu::Buffer>,
+    /// The target Grams last uploaded, so that a host loop passing the same targets every step
+    /// does not upload them again.
+    uploaded_targets: Option<Vec<Gram>>,
     forward: Vec<Pass>,
     backward: Vec<Pass>,
     adam: Pass,
@@ -168,13 +174,9 @@ fn regroup_backward(count: usize, corners: usize, back_offsets: &[u32], back_slo
 }
 
 fn preprocess_words(p: Preprocessing, len: usize) -> Vec<u32> {
-    let (scale, offset, bgr) = match p {
-        Preprocessing::CaffeBgr => ([255.0f32; 3], [-103.939f32, -116.779, -123.68], 1u32),
-        Preprocessing::TorchRgb => {
-            let (m, s) = ([0.485f32, 0.456, 0.406], [0.229f32, 0.224, 0.225]);
-            ([1.0 / s[0], 1.0 / s[1], 1.0 / s[2]], [-m[0] / s[0], -m[1] / s[1], -m[2] / s[2]], 0)
-        }
-    };
+    // The CPU engine's constants, so the two engines cannot drift apart.
+    let (scale, offset) = crate::engine::network::affine(p);
+    let bgr = matches!(p, Preprocessing::CaffeBgr) as u32;
     let mut w = vec![len as u32, 3, bgr, 0];
     w.extend(scale.iter().chain(&offset).map(|v| v.to_bits()));
     w.resize(16, 0);
@@ -436,6 +438,8 @@ impl GpuEngine {
         let loss_staging = staging(dev, nl);
         Ok(GpuEngine {
             loss_staging,
+            grad_staging: None,
+            uploaded_targets: None,
             ctx: ctx.clone(),
             n0,
             layers,
@@ -472,6 +476,7 @@ impl GpuEngine {
         for (t, l) in targets.iter().zip(&self.layers) {
             write_split(&self.ctx.queue, &l.target, &t.data);
         }
+        self.uploaded_targets = Some(targets.to_vec());
         Ok(())
     }
 
@@ -614,9 +619,16 @@ impl Engine for GpuEngine {
         }
         self.check_len("input", rgb.len())?;
         self.check_len("gradient", grad.len())?;
-        self.set_targets(objective.style)?;
+        if self.uploaded_targets.as_deref() != Some(objective.style) {
+            self.set_targets(objective.style)?;
+        }
         write_split(&self.ctx.queue, &self.texels, rgb);
-        let out = self.read(&[(&self.loss, self.layers.len()), (&self.grad, self.n0 * 3)], Some(&[&self.forward, &self.backward]))?;
+        if self.grad_staging.is_none() {
+            let floats = self.layers.len().next_multiple_of(2) + (self.n0 * 3).next_multiple_of(2);
+            self.grad_staging = Some(staging(&self.ctx.device, floats));
+        }
+        let staging = self.grad_staging.as_ref().expect("made above");
+        let out = self.read_with(staging, &[(&self.loss, self.layers.len()), (&self.grad, self.n0 * 3)], Some(&[&self.forward, &self.backward]))?;
         grad.copy_from_slice(&out[1]);
         Ok(self.loss_of(&out[0]))
     }
