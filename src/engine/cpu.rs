@@ -31,7 +31,8 @@ fn tile_rows(k: usize) -> usize {
 /// 1024², where keeping the rest would hold the freed levels through the backward pass).
 const POOL_MAX_FLOATS: usize = 4 << 20;
 /// Above this many floats of first-block conv outputs (256 MB), the first block is recomputed
-/// in the backward pass by default (see [`CpuEngine::new`]): one more pass of its two convs, the
+/// in the backward pass by default (see [`CpuEngine::new`]): three more conv passes (conv1_2's
+/// output once, conv1_1's twice, see [`CpuEngine::fit_peak`]; conv1_1 has 3 input channels), the
 /// cheapest per float kept (a few % of a step), for the largest activations of all.
 const RECOMPUTE_FIRST_BLOCK_FLOATS: usize = 64 << 20;
 
@@ -159,7 +160,10 @@ impl<'a> CpuEngine<'a> {
 
     /// Recompute more blocks, the largest kept one first, until [`CpuEngine::peak_bytes`] is at
     /// most `budget` bytes; returns whether it fits (with every block recomputed it may not).
-    /// Time grows by one more forward pass of each added block.
+    /// Time grows with each added block: its backward remakes each conv output it needs from the
+    /// block's input, keeping only one block-sized buffer beside the gradients, so a block of L
+    /// convs costs L(L+1)/2 more conv passes (3 for two convs, 10 for four); the peak is what
+    /// the trade buys.
     pub fn fit_peak(&mut self, budget: usize) -> bool {
         let mut order: Vec<usize> = (0..self.recompute.len()).collect();
         order.sort_by_key(|&b| (std::cmp::Reverse(self.block_floats(b)), b));
