@@ -104,3 +104,50 @@ fn engine_gpu_runs_resumes_and_auto_avoids_cpu_adapters() {
     assert!(ours[0].starts_with("synth: --engine: "), "{err}");
     assert!(!d.join("texture.png").exists());
 }
+
+/// The out-of-memory refusal: the plan's estimate is checked against the device memory budget
+/// (the adapter's device-local heap, or `--gpu-memory` lower) before anything is allocated or
+/// written. Just under the estimate: exit 2, one line naming the need and the budget, nothing
+/// in the output directory; just over it (the number the refusal quoted): the run goes.
+#[test]
+fn engine_gpu_refuses_a_texture_over_its_memory_budget() {
+    let Some(w) = default_weights() else { return };
+    if !any_adapter() {
+        return;
+    }
+    let ctx = GpuContext::new(AdapterPolicy::Any).unwrap().unwrap();
+    if ctx.info.backend == wgpu::Backend::Vulkan {
+        let b = ctx.memory_budget.expect("Vulkan reports its memory heaps");
+        assert_eq!(b.source, surftex::engine::gpu::memory::BudgetSource::Adapter);
+        assert!(b.bytes >= 64 << 20, "{b}");
+    }
+    drop(ctx);
+    let tmp = tempfile::tempdir().unwrap();
+    let tables = precompute_file(&teapot(), 32, tmp.path());
+    let style = asset("styles/pebbles.jpg");
+    let run = |out: &Path, mb: &str| {
+        synth(
+            &[tables.to_str().unwrap(), style.to_str().unwrap(), "--weights", w.to_str().unwrap(), "--steps", "1", "--engine", "gpu",
+              "--style-scale", "0.25", "--layers", "block1_conv1,block2_conv1", "--untied", "--quiet", "--gpu-memory", mb, "--out", out.to_str().unwrap()],
+            &[],
+        )
+    };
+    let d = tmp.path().join("refused");
+    let o = run(&d, "1");
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    let ours: Vec<&str> = err.lines().filter(|l| l.starts_with("synth")).collect();
+    assert_eq!(ours.len(), 1, "{err}");
+    let line = ours[0];
+    eprintln!("refusal: {line}");
+    assert!(line.starts_with("synth: --engine: texture too large for adapter "), "{line}");
+    assert!(line.contains("the budget is 1.0 MiB (the limit given, --gpu-memory)"), "{line}");
+    let need: f64 = line.split("needs about ").nth(1).and_then(|r| r.split(' ').next()).and_then(|n| n.parse().ok()).expect(line);
+    assert!(need > 1.0 && line.contains(&format!("needs about {need:.1} MiB of device memory")), "{line}");
+    assert!(!d.exists() || std::fs::read_dir(&d).unwrap().next().is_none(), "nothing written under {}", d.display());
+    // Just under the need (rounded to 0.1 MiB in the message): refused; just over it: runs.
+    let o = run(&tmp.path().join("under"), &format!("{}", need - 0.1));
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    let j = json(&run(&tmp.path().join("fits"), &format!("{}", need + 0.1)));
+    assert_eq!(j["engine"], "gpu", "{j}");
+}

@@ -100,6 +100,11 @@ pub struct Args {
     /// lavapipe included).
     #[arg(long, value_enum, default_value_t = EngineArg::Auto)]
     pub engine: EngineArg,
+    /// Device memory (MiB) the GPU engine may use (default: the adapter's device-local memory
+    /// where the backend reports it): a texture whose estimate is larger is refused up front
+    /// (`gpu`) or left to the CPU engine (`auto`).
+    #[arg(long)]
+    pub gpu_memory: Option<f64>,
 }
 
 /// `--engine`'s values (the library's [`super::engine_choice::EngineChoice`] knows no clap).
@@ -193,6 +198,12 @@ pub fn main(args: Args) -> Result<super::Outcome> {
         layers: args.content_layers.split(',').map(|x| x.trim().to_string()).filter(|x| !x.is_empty()).collect(),
     });
     opts.engine = args.engine.into();
+    if let Some(m) = args.gpu_memory {
+        if !(m.is_finite() && m > 0.0) {
+            return Err(Error::input("--gpu-memory", format!("must be a positive number of MiB, got {m}")));
+        }
+    }
+    opts.gpu_memory_mb = args.gpu_memory;
     if args.quiet {
         run_with(&opts, &crate::stage::Silent)
     } else {

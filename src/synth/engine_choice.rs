@@ -24,7 +24,33 @@ pub enum EngineChoice {
 
 /// The device the choice asks for, decided once per run (None: the CPU engine). `gpu` without
 /// an adapter is an input error; `auto` without a hardware adapter is the CPU engine.
-pub fn context(choice: EngineChoice, progress: &dyn Progress) -> Result<Option<GpuContext>> {
+/// `gpu_memory_mb` lowers the device memory budget the engine's plan must fit (`--gpu-memory`).
+pub fn context(choice: EngineChoice, gpu_memory_mb: Option<f64>, progress: &dyn Progress) -> Result<Option<GpuContext>> {
+    let ctx = device(choice, progress)?;
+    Ok(match gpu_memory_mb {
+        Some(mb) => ctx.map(|c| c.with_memory_budget((mb * (1u64 << 20) as f64) as u64)),
+        None => ctx,
+    })
+}
+
+/// The context, if the largest scale's plan fits it (its limits and memory budget), checked
+/// before anything is allocated or written: `gpu` refuses a texture that does not fit (exit 2,
+/// what it needs and the budget), `auto` says why on the progress and keeps the CPU engine.
+pub fn fitting(choice: EngineChoice, ctx: Option<GpuContext>, net: &Network, largest: &SurfaceTables, progress: &dyn Progress) -> Result<Option<GpuContext>> {
+    let Some(ctx) = ctx else { return Ok(None) };
+    let plan = crate::engine::gpu::plan::Plan::new(net, largest)?;
+    let fits = plan.check(&ctx.limits, &ctx.adapter_name()).and_then(|()| plan.check_budget(ctx.memory_budget, &ctx.adapter_name()));
+    match fits {
+        Ok(()) => Ok(Some(ctx)),
+        Err(e) if choice == EngineChoice::Auto => {
+            progress.note(&format!("synth: GPU engine unavailable on {} ({e}); using the CPU engine", ctx.adapter_name()));
+            Ok(None)
+        }
+        Err(e) => Err(e),
+    }
+}
+
+fn device(choice: EngineChoice, progress: &dyn Progress) -> Result<Option<GpuContext>> {
     match choice {
         EngineChoice::Cpu => Ok(None),
         EngineChoice::Gpu => Ok(Some(GpuContext::new(AdapterPolicy::Any)?.ok_or_else(|| {

@@ -80,6 +80,8 @@ pub struct Options {
     pub content: Option<ContentOptions>,
     /// Which engine runs the surface network.
     pub engine: engine_choice::EngineChoice,
+    /// The GPU engine's device memory budget in MiB (default: the adapter's device-local memory).
+    pub gpu_memory_mb: Option<f64>,
 }
 
 /// Style transfer (`--content`): the content source and its term. The reference code's
@@ -116,6 +118,7 @@ impl Options {
             max_memory_mb: None,
             content: None,
             engine: engine_choice::EngineChoice::Auto,
+            gpu_memory_mb: None,
         }
     }
 }
@@ -437,7 +440,8 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
     };
     // After every input check: probing the device loads the Vulkan drivers, which may print
     // their own lines on stderr.
-    let gpu_ctx = engine_choice::context(engine_pick, progress)?;
+    let gpu_ctx = engine_choice::context(engine_pick, opts.gpu_memory_mb, progress)?;
+    let gpu_ctx = engine_choice::fitting(engine_pick, gpu_ctx, &net, &pre.tables(), progress)?;
     let created_out = !opts.out.exists();
     std::fs::create_dir_all(&opts.out).map_err(|e| Error::io(&opts.out, e))?;
 

@@ -9,6 +9,7 @@
 //! A context is cheap to share: engines for several scales (or a CPU fallback decision) can be
 //! built on one context.
 
+use super::memory::{self, BudgetSource, MemoryBudget};
 use crate::error::{Error, Result};
 
 /// What the smallest compute workgroup of the engine needs (the WebGPU defaults).
@@ -32,6 +33,9 @@ pub struct GpuContext {
     pub queue: wgpu::Queue,
     pub info: wgpu::AdapterInfo,
     pub limits: wgpu::Limits,
+    /// The device memory the engine may use (`memory`): the adapter's where its backend
+    /// reports it, or lower where the caller set it; `None` where neither is known.
+    pub memory_budget: Option<MemoryBudget>,
 }
 
 fn rank(t: wgpu::DeviceType) -> u32 {
@@ -80,6 +84,7 @@ impl GpuContext {
         };
         let info = adapter.get_info();
         let limits = adapter.limits();
+        let memory_budget = memory::adapter_budget(&adapter);
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("surftex synth"),
             required_features: wgpu::Features::empty(),
@@ -89,7 +94,7 @@ impl GpuContext {
             trace: wgpu::Trace::Off,
         }))
         .map_err(|e| Error::input("--engine", format!("adapter {} refused a device: {e}", info.name)))?;
-        Ok(Some(GpuContext { device, queue, info, limits }))
+        Ok(Some(GpuContext { device, queue, info, limits, memory_budget }))
     }
 
     /// This context with the engine's view of the binding limits lowered to `bytes` (the device
@@ -100,6 +105,16 @@ impl GpuContext {
         let bytes = bytes.max(256);
         self.limits.max_storage_buffer_binding_size = self.limits.max_storage_buffer_binding_size.min(bytes);
         self.limits.max_buffer_size = self.limits.max_buffer_size.min(bytes);
+        self
+    }
+
+    /// This context with the engine's memory budget lowered to `bytes` (`synth --gpu-memory`,
+    /// or a test forcing the out-of-memory refusal): the adapter's own budget stays where it
+    /// is lower, since the device cannot give more than it has.
+    pub fn with_memory_budget(mut self, bytes: u64) -> GpuContext {
+        if self.memory_budget.is_none_or(|b| bytes < b.bytes) {
+            self.memory_budget = Some(MemoryBudget { bytes, source: BudgetSource::Given });
+        }
         self
     }
 

@@ -17,6 +17,7 @@
 
 pub mod context;
 pub mod kernels;
+pub mod memory;
 pub mod plan;
 
 pub use context::{AdapterPolicy, GpuContext};
@@ -190,6 +191,7 @@ impl GpuEngine {
     pub fn new(ctx: &GpuContext, net: &Network, tables: &SurfaceTables) -> Result<GpuEngine> {
         let plan = Plan::new(net, tables)?;
         plan.check(&ctx.limits, &ctx.adapter_name())?;
+        plan.check_budget(ctx.memory_budget, &ctx.adapter_name())?;
         let ctx = ctx.clone();
         let oom = ctx.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let valid = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);

@@ -251,6 +251,23 @@ impl Plan {
         Ok(())
     }
 
+    /// Refuse a plan whose estimate is over the device memory budget, before allocating: one
+    /// message with what it needs and what the budget is.
+    pub fn check_budget(&self, budget: Option<super::memory::MemoryBudget>, adapter: &str) -> Result<()> {
+        let need = self.total_bytes();
+        match budget {
+            Some(b) if need > b.bytes => Err(Error::input(
+                "--engine",
+                format!(
+                    "texture too large for adapter {adapter}: the GPU engine needs about {} of device memory at this \
+                     resolution, the budget is {b}; use a lower resolution or --engine cpu",
+                    super::memory::mib(need)
+                ),
+            )),
+            _ => Ok(()),
+        }
+    }
+
     /// The error for an allocation the device refused.
     pub fn out_of_memory(&self, adapter: &str, detail: &str) -> Error {
         Error::input(
