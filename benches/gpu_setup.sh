@@ -53,12 +53,13 @@ setup_rust() {
 ldconfig_p() { { command -v ldconfig >/dev/null && ldconfig -p; } || /sbin/ldconfig -p || true; }
 icd_files() { compgen -G '/usr/share/vulkan/icd.d/*.json'; compgen -G '/etc/vulkan/icd.d/*.json'; compgen -G '/usr/local/share/vulkan/icd.d/*.json'; true; }
 setup_vulkan() {
-  ldconfig_p 2>/dev/null | grep -q 'libvulkan\.so\.1 ' || apt_install libvulkan1
+  # (a here-string, not a pipe: grep -q closing early would fail the pipe under pipefail)
+  grep -q 'libvulkan\.so\.1 ' <<<"$(ldconfig_p 2>/dev/null)" || apt_install libvulkan1
   # NVIDIA containers often carry the driver's Vulkan library (libGLX_nvidia.so.0) without its
   # ICD file (or without the library: NVIDIA_DRIVER_CAPABILITIES without "graphics").
   if command -v nvidia-smi >/dev/null || [[ -e /proc/driver/nvidia/version ]]; then
     if ! icd_files | xargs -r grep -l -i nvidia >/dev/null 2>&1; then
-      local lib; lib=$(ldconfig_p 2>/dev/null | awk '/libGLX_nvidia\.so\.0 /{print $NF; exit}')
+      local lib; lib=$(ldconfig_p 2>/dev/null | awk '/libGLX_nvidia\.so\.0 /{print $NF}' | head -1)
       if [[ -n $lib ]]; then
         local dir=$cache/vulkan-icd
         mkdir -p "$dir"
