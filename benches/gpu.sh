@@ -46,6 +46,9 @@ source benches/gpu_setup.sh
 gpu_setup
 setup_s=$((SECONDS - start))
 card=$(field "$chosen" name)
+# The faster paths synth takes there (by capability, as GpuContext chooses them).
+paths=$(python3 -c 'import json,sys; a=json.loads(sys.argv[1]); w=a["subgroup_size"][0]
+print(f"subgroup loss tree ({w} lanes)" if a["subgroup"] and w & (w - 1) == 0 and 2 <= w <= 128 else "plain f32")' "$chosen")
 if [[ $(field "$chosen" cpu) == True ]]; then
   max=${GPU_CPU_ADAPTER_MAX_RES:-128}
   for res in $sizes; do
@@ -73,6 +76,10 @@ for res in $sizes; do
   common=("$tables" "$style" --weights "$weights" --checkpoint-every 0 --quiet --milestones "")
   echo "bench-gpu: ${res}²: GPU engine on $card, $steps steps" >&2
   g=$("$bin/synth" "${common[@]}" --engine gpu --steps "$steps" --out "$out/gpu$res")
+  # The plain f32 path (the reference the capability-selected faster paths must match).
+  echo "bench-gpu: ${res}²: GPU engine on $card, plain f32 path, $steps steps" >&2
+  gp=$("$bin/synth" "${common[@]}" --engine gpu --gpu-paths plain --steps "$steps" --out "$out/gpuplain$res")
+  same=$(cmp -s "$out/gpu$res/loss.csv" "$out/gpuplain$res/loss.csv" && echo 1 || echo 0)
   echo "bench-gpu: ${res}²: CPU engine, $cpu_steps steps ($threads threads)" >&2
   c=$("$bin/synth" "${common[@]}" --engine cpu --steps "$cpu_steps" --threads "$threads" --out "$out/cpu$res")
   texels=$(python3 -c 'import json,sys; print(json.loads(sys.argv[1])["groups"][0])' "$p")
@@ -80,8 +87,8 @@ for res in $sizes; do
   t=$("$PY" benches/synth_torch_baseline.py --weights "$weights" --pixels "$texels" --threads "$threads" "${torch_steps[@]}" --device "$TORCH_DEVICE")
   l0g=$(sed -n 2p "$out/gpu$res/loss.csv" | cut -d, -f2)
   l0c=$(sed -n 2p "$out/cpu$res/loss.csv" | cut -d, -f2)
-  rows+=("$(python3 -c 'import json,sys; print(json.dumps({"res":int(sys.argv[1]),"texels":int(sys.argv[2]),"gpu":json.loads(sys.argv[3]),"cpu":json.loads(sys.argv[4]),"torch":json.loads(sys.argv[5]),"l0g":float(sys.argv[6]),"l0c":float(sys.argv[7])}))' \
-    "$res" "$texels" "$g" "$c" "$t" "$l0g" "$l0c")")
+  rows+=("$(python3 -c 'import json,sys; print(json.dumps({"res":int(sys.argv[1]),"texels":int(sys.argv[2]),"gpu":json.loads(sys.argv[3]),"cpu":json.loads(sys.argv[4]),"torch":json.loads(sys.argv[5]),"l0g":float(sys.argv[6]),"l0c":float(sys.argv[7]),"plain":json.loads(sys.argv[8]),"same":sys.argv[9]=="1","paths":sys.argv[10]}))' \
+    "$res" "$texels" "$g" "$c" "$t" "$l0g" "$l0c" "$gp" "$same" "$paths")")
 done
 
 python3 - "$threads" "$cpu_name" "$((SECONDS - start))" "$setup_s" "${rows[@]}" <<'PY'
@@ -104,6 +111,10 @@ for r in map(json.loads, sys.argv[5:]):
     gm = g["gpu_memory_mb"]
     ratio = "" if tm is None else f"{gm / tm:.2f}x"
     print(f"| GPU memory, bunny {r['res']}² | {gm:.0f} MB on {card} | | {tms} | | {ratio} | {mgoal} |")
+    gp = r["plain"]["seconds_per_step"]
+    same = "same losses, bit for bit" if r["same"] else "LOSSES DIFFER"
+    print(f"| s/step, bunny {r['res']}², GPU engine paths: {r['paths']} vs plain f32 | {gs:.4f} vs {gp:.4f} on {card} | | | "
+          f"{gs/gp:.3f}x ({same}) | | |")
     rel = abs(r["l0g"] - r["l0c"]) / r["l0c"]
     print(f"| loss at step 0, bunny {r['res']}² | {r['l0g']:.6e} on {card} | {r['l0c']:.6e} on {cpu} | | rel diff {rel:.1e} | | agree (1e-4) |")
 print(f"\nbench-gpu: {total} s in all ({setup} s of set-up)")

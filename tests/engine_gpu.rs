@@ -168,6 +168,42 @@ fn split_buffers_give_the_same_bits() {
     assert!(whole == split, "the split engine differs from the unsplit one");
 }
 
+/// The faster paths, selected by capability, against the plain f32 path (the reference) on
+/// the same adapter: the subgroup loss tree gives the same bits by construction (the same
+/// tree, its first levels on shuffles), so Grams, loss, gradient and three Adam steps must be
+/// bit-identical, and the subgroup engine bit-identical to itself run after run.
+#[test]
+fn faster_paths_give_the_plain_paths_bits() {
+    let Some(ctx) = context() else { return };
+    let Some(w) = ctx.subgroup_width else {
+        eprintln!("SKIPPED: {} has no subgroup path (Features::SUBGROUP)", ctx.adapter_name());
+        return;
+    };
+    eprintln!("paths: {} on {}, subgroup sizes {}..{}", ctx.paths(), ctx.adapter_name(), ctx.info.subgroup_min_size, ctx.info.subgroup_max_size);
+    assert!(w.is_power_of_two() && w <= ctx.info.subgroup_min_size);
+    let net = Network::new(&engine_util::random_vgg([8, 16, 16, 32, 32], 5), &LayerSet::All, "test").unwrap();
+    let tables = tables_of(&precompute::shapes::grid(8, 1.0), 32);
+    let t = tables.view();
+    let n = t.levels[0].count;
+    let mut cpu = CpuEngine::new(&net, Domain::Surface(t.clone())).unwrap();
+    let targets = cpu.grams(&random_image(n, 41)).unwrap();
+    let x = random_image(n, 42);
+    let bits = |gpu: &mut GpuEngine| {
+        let grams: Vec<Vec<u32>> = gpu.grams(&x).unwrap().iter().map(|g| g.data.iter().map(|v| v.to_bits()).collect()).collect();
+        let mut g = vec![0.0f32; n * 3];
+        let l = gpu.loss_grad(&x, &Objective::style(&targets), &mut g).unwrap();
+        let mut st = Checkpoint::fresh(x.clone(), String::new());
+        surftex::synth::gpu_loop::optimize(gpu, &targets, &mut st, 3, 0.1, &[], 0, |_| Ok(())).unwrap();
+        (grams, l.total.to_bits(), l.per_layer.iter().map(|v| v.to_bits()).collect::<Vec<u64>>(), g.iter().map(|v| v.to_bits()).collect::<Vec<u32>>(), st.texels, st.losses)
+    };
+    let plain = ctx.clone().plain();
+    assert_eq!(plain.paths(), "plain f32");
+    let reference = bits(&mut GpuEngine::new(&plain, &net, &t).unwrap());
+    let fast = bits(&mut GpuEngine::new(&ctx, &net, &t).unwrap());
+    assert!(fast == reference, "the subgroup path differs from the plain f32 path");
+    assert!(bits(&mut GpuEngine::new(&ctx, &net, &t).unwrap()) == fast, "the subgroup path is not repeatable");
+}
+
 /// Same inputs, same adapter: the same bits, from one engine twice and from a fresh engine;
 /// and 50 Adam steps on the device follow the CPU loop's loss curve within 1 %. A narrow
 /// VGG16-shaped network with random weights (every stage kind, all 18 layers) keeps 100 GPU

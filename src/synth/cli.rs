@@ -105,6 +105,17 @@ pub struct Args {
     /// (`gpu`) or left to the CPU engine (`auto`).
     #[arg(long)]
     pub gpu_memory: Option<f64>,
+    /// GPU engine paths: auto (the faster ones the adapter's capabilities allow) or plain (the
+    /// f32 reference path only, the same results; for comparisons).
+    #[arg(long, value_enum, default_value_t = GpuPathsArg::Auto)]
+    pub gpu_paths: GpuPathsArg,
+}
+
+/// `--gpu-paths`' values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum GpuPathsArg {
+    Auto,
+    Plain,
 }
 
 /// `--engine`'s values (the library's [`super::engine_choice::EngineChoice`] knows no clap).
@@ -204,6 +215,7 @@ pub fn main(args: Args) -> Result<super::Outcome> {
         }
     }
     opts.gpu_memory_mb = args.gpu_memory;
+    opts.gpu_plain = args.gpu_paths == GpuPathsArg::Plain;
     if args.quiet {
         run_with(&opts, &crate::stage::Silent)
     } else {

@@ -82,6 +82,9 @@ pub struct Options {
     pub engine: engine_choice::EngineChoice,
     /// The GPU engine's device memory budget in MiB (default: the adapter's device-local memory).
     pub gpu_memory_mb: Option<f64>,
+    /// The GPU engine on its plain f32 path only (`--gpu-paths plain`), not the faster paths
+    /// the adapter's capabilities allow.
+    pub gpu_plain: bool,
 }
 
 /// Style transfer (`--content`): the content source and its term. The reference code's
@@ -119,6 +122,7 @@ impl Options {
             content: None,
             engine: engine_choice::EngineChoice::Auto,
             gpu_memory_mb: None,
+            gpu_plain: false,
         }
     }
 }
@@ -440,7 +444,7 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
     };
     // After every input check: probing the device loads the Vulkan drivers, which may print
     // their own lines on stderr.
-    let gpu_ctx = engine_choice::context(engine_pick, opts.gpu_memory_mb, progress)?;
+    let gpu_ctx = engine_choice::context(engine_pick, opts.gpu_memory_mb, progress)?.map(|c| if opts.gpu_plain { c.plain() } else { c });
     let gpu_ctx = engine_choice::fitting(engine_pick, gpu_ctx, &net, &pre.tables(), progress)?;
     let created_out = !opts.out.exists();
     std::fs::create_dir_all(&opts.out).map_err(|e| Error::io(&opts.out, e))?;
@@ -468,7 +472,7 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
         };
         if k == first_scale {
             let on = match &engine {
-                engine_choice::Built::Gpu(g) => format!(" on {}", g.adapter_name()),
+                engine_choice::Built::Gpu(g) => format!(" on {} ({})", g.adapter_name(), g.paths()),
                 engine_choice::Built::Cpu(_) => String::new(),
             };
             progress.note(&format!("synth: engine {}{on}", engine.name()));

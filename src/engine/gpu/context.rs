@@ -36,6 +36,17 @@ pub struct GpuContext {
     /// The device memory the engine may use (`memory`): the adapter's where its backend
     /// reports it, or lower where the caller set it; `None` where neither is known.
     pub memory_budget: Option<MemoryBudget>,
+    /// The faster paths' capabilities, from the adapter's features (never its name): the
+    /// subgroup width the subgroup path is written for (`Features::SUBGROUP`, the adapter's
+    /// smallest subgroup size when it is a power of two from 2 to 128), `None` for the plain
+    /// f32 path (the reference).
+    pub subgroup_width: Option<u32>,
+}
+
+/// The subgroup width an adapter's features and sizes allow, if any.
+fn subgroup_width(features: wgpu::Features, info: &wgpu::AdapterInfo) -> Option<u32> {
+    let w = info.subgroup_min_size;
+    (features.contains(wgpu::Features::SUBGROUP) && w.is_power_of_two() && (2..=128).contains(&w)).then_some(w)
 }
 
 fn rank(t: wgpu::DeviceType) -> u32 {
@@ -85,16 +96,19 @@ impl GpuContext {
         let info = adapter.get_info();
         let limits = adapter.limits();
         let memory_budget = memory::adapter_budget(&adapter);
+        let subgroup_width = subgroup_width(adapter.features(), &info);
+        // Only what a faster path uses is requested; the device is otherwise the plain one.
+        let required_features = if subgroup_width.is_some() { wgpu::Features::SUBGROUP } else { wgpu::Features::empty() };
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("surftex synth"),
-            required_features: wgpu::Features::empty(),
+            required_features,
             required_limits: limits.clone(),
             experimental_features: wgpu::ExperimentalFeatures::disabled(),
             memory_hints: wgpu::MemoryHints::Performance,
             trace: wgpu::Trace::Off,
         }))
         .map_err(|e| Error::input("--engine", format!("adapter {} refused a device: {e}", info.name)))?;
-        Ok(Some(GpuContext { device, queue, info, limits, memory_budget }))
+        Ok(Some(GpuContext { device, queue, info, limits, memory_budget, subgroup_width }))
     }
 
     /// This context with the engine's view of the binding limits lowered to `bytes` (the device
@@ -116,6 +130,21 @@ impl GpuContext {
             self.memory_budget = Some(MemoryBudget { bytes, source: BudgetSource::Given });
         }
         self
+    }
+
+    /// This context with every faster path off: the plain f32 path, the reference the faster
+    /// paths are tested against (the device keeps its features).
+    pub fn plain(mut self) -> GpuContext {
+        self.subgroup_width = None;
+        self
+    }
+
+    /// The faster paths this context's engines take, for logs: "plain f32" or what is on.
+    pub fn paths(&self) -> String {
+        match self.subgroup_width {
+            Some(w) => format!("subgroup loss tree ({w} lanes)"),
+            None => "plain f32".into(),
+        }
     }
 
     /// "name (backend, kind)" for logs and the JSON line.

@@ -47,6 +47,8 @@ pub enum Op {
     GramPartial,
     FeatureGrad,
     GramLoss,
+    /// The same pass with its loss tree's first levels on subgroup shuffles (the same bits).
+    GramLossSubgroup,
     Preprocess,
     PreprocessBackward,
     PoolForward,
@@ -66,6 +68,7 @@ impl Op {
             Op::GramPartial => (include_str!("../../../shaders/gram_partial.wgsl"), "main", Some(GEMM_CORE)),
             Op::FeatureGrad => (include_str!("../../../shaders/feature_grad.wgsl"), "main", Some(GEMM_CORE)),
             Op::GramLoss => (include_str!("../../../shaders/gram_loss.wgsl"), "main", None),
+            Op::GramLossSubgroup => (include_str!("../../../shaders/gram_loss_subgroup.wgsl"), "main", None),
             Op::Preprocess => (pw, "preprocess", None),
             Op::PreprocessBackward => (pw, "preprocess_backward", None),
             Op::PoolForward => (pw, "pool_forward", None),
@@ -163,6 +166,8 @@ fn expand(source: &str, parts: &HashMap<u32, u32>, part_elems: u64) -> String {
 pub struct Kernels {
     part_elems: u64,
     max_storage: u32,
+    /// The subgroup width the subgroup ops are written for (0: none are made).
+    subgroup_width: u32,
     cache: HashMap<(Op, Vec<(u32, u32)>), wgpu::ComputePipeline>,
 }
 
@@ -170,7 +175,14 @@ impl Kernels {
     /// Kernels whose split buffers have `part_elems` elements per part, on an adapter that
     /// allows `max_storage` storage buffers per shader stage.
     pub fn new(part_elems: u64, max_storage: u32) -> Kernels {
-        Kernels { part_elems, max_storage, cache: HashMap::new() }
+        Kernels { part_elems, max_storage, subgroup_width: 0, cache: HashMap::new() }
+    }
+
+    /// Kernels whose subgroup ops use blocks of `width` lanes (a power of two no larger than
+    /// the adapter's smallest subgroup size; see `GpuContext::subgroup_width`).
+    pub fn with_subgroup_width(mut self, width: u32) -> Kernels {
+        self.subgroup_width = width;
+        self
     }
 
     fn pipeline(&mut self, device: &wgpu::Device, op: Op, key: Vec<(u32, u32)>) -> Result<wgpu::ComputePipeline> {
@@ -180,6 +192,12 @@ impl Kernels {
         let (prefix, entry, gemm) = op.source();
         let parts: HashMap<u32, u32> = key.iter().copied().collect();
         let mut source = expand(prefix, &parts, self.part_elems);
+        if op == Op::GramLossSubgroup {
+            if !(2..=128).contains(&self.subgroup_width) || !self.subgroup_width.is_power_of_two() {
+                return Err(Error::Internal(format!("subgroup width {} for {op:?}", self.subgroup_width)));
+            }
+            source = source.replace("const W: u32 = 8u;", &format!("const W: u32 = {}u;", self.subgroup_width));
+        }
         if let Some(core) = gemm {
             source.push('\n');
             source.push_str(core);

@@ -208,7 +208,8 @@ impl GpuEngine {
 
     fn build(ctx: &GpuContext, net: &Network, tables: &SurfaceTables, plan: &Plan) -> Result<GpuEngine> {
         let part_elems = Plan::part_elems(&ctx.limits);
-        let mut k = Kernels::new(part_elems, ctx.limits.max_storage_buffers_per_shader_stage);
+        let mut k = Kernels::new(part_elems, ctx.limits.max_storage_buffers_per_shader_stage).with_subgroup_width(ctx.subgroup_width.unwrap_or(0));
+        let gram_loss = if ctx.subgroup_width.is_some() { Op::GramLossSubgroup } else { Op::GramLoss };
         let al = Alloc { ctx, part_elems };
         let dev = &ctx.device;
         let max_dim = ctx.limits.max_compute_workgroups_per_dimension;
@@ -342,7 +343,7 @@ impl GpuEngine {
                 forward.push(Pass::new(
                     dev,
                     &mut k,
-                    Op::GramLoss,
+                    gram_loss,
                     &p,
                     &[(1, partials), (2, &layers[slot].target), (3, &layers[slot].gram), (4, &diffs[slot]), (5, &loss)],
                     [1, 1, 1],
@@ -468,6 +469,11 @@ impl GpuEngine {
     /// The adapter this engine runs on, as the logs name it.
     pub fn adapter_name(&self) -> String {
         self.ctx.adapter_name()
+    }
+
+    /// The faster paths this engine takes ([`GpuContext::paths`]).
+    pub fn paths(&self) -> String {
+        self.ctx.paths()
     }
 
     /// Upload the target Grams (from the exemplar), in the order of the network's layer set.
