@@ -1,7 +1,8 @@
 # Sourced by benches/gpu.sh: everything `make bench-gpu` needs on a fresh machine, each step
 # only where it is missing, each saying what it does on stderr. Debian/Ubuntu packages through
 # apt-get (as root or with sudo), Rust through rustup, torch and numpy from PyPI.
-# After gpu_setup: $CARGO, $PY (the venv's python), $TORCH_DEVICE (cuda|cpu), and the Vulkan
+# After gpu_setup: $CARGO, $PY (the venv's python), $TORCH_DEVICE (cuda|cpu), $chosen (the
+# adapter synth takes, a JSON line of examples/gpu_adapters), and the Vulkan
 # driver environment exported (VK_ICD_FILENAMES where NVIDIA's ICD file had to be written).
 
 say() { echo "bench-gpu: setup: $*" >&2; }
@@ -31,7 +32,11 @@ setup_rust() {
   CARGO=${CARGO:-cargo}
   if ! command -v "$CARGO" >/dev/null && [[ -x $HOME/.cargo/bin/cargo ]]; then CARGO=$HOME/.cargo/bin/cargo; fi
   have=$("$CARGO" --version 2>/dev/null | awk '{print $2}' || true)
-  if [[ -n $have ]] && version_at_least "$want" "$have"; then return; fi
+  if [[ -n $have ]] && version_at_least "$want" "$have"; then
+    # cargo runs `rustc` from PATH: the one beside it (a rustup proxy or the toolchain's).
+    [[ $CARGO != */* ]] || export PATH="$(dirname "$CARGO"):$PATH"
+    return
+  fi
   if [[ -n $have ]]; then say "cargo $have is older than rust-version $want"; else say "no cargo"; fi
   if ! command -v rustup >/dev/null && [[ ! -x $HOME/.cargo/bin/rustup ]]; then
     command -v curl >/dev/null || apt_install curl ca-certificates
@@ -44,6 +49,7 @@ setup_rust() {
   # default toolchain is left alone.
   export RUSTUP_TOOLCHAIN=stable
   CARGO=$(dirname "$rustup")/cargo
+  export PATH="$(dirname "$rustup"):$PATH"
   have=$("$CARGO" --version | awk '{print $2}')
   version_at_least "$want" "$have" || die "cargo $have after rustup, need $want"
 }
@@ -96,38 +102,54 @@ for l in sys.stdin:
 # torch from PyPI. The pinned wheel (SYNTH_TORCH, that of bench-synth) brings CUDA 13; where the
 # NVIDIA driver is older than CUDA 13, the fallback pin (GPU_TORCH_CU12, CUDA 12 wheels, which
 # run on any CUDA 12 driver) goes into a venv of its own, so bench-synth's pin is untouched.
-setup_torch() {
-  local venv=$venv_dir pin=$torch_pin drv=
+setup_venv() {
+  local drv=
+  torch_venv=$venv_dir torch_pick=$torch_pin
   if command -v nvidia-smi >/dev/null; then
     drv=$(nvidia-smi 2>/dev/null | sed -n 's/.*CUDA Version: *\([0-9]*\)\..*/\1/p' | head -1)
     if [[ -n $drv && $drv -lt 13 ]]; then
-      venv=$venv_dir-cu12 pin=$torch_cu12_pin
-      say "the NVIDIA driver supports CUDA $drv.x only: torch $pin (CUDA 12 wheels) in $venv"
+      torch_venv=$venv_dir-cu12 torch_pick=$torch_cu12_pin
+      say "the NVIDIA driver supports CUDA $drv.x only: torch $torch_pick (CUDA 12 wheels) in $torch_venv"
     fi
   fi
+  driver_cuda=${drv:-?}
   command -v python3 >/dev/null || apt_install python3 python3-venv
-  if [[ ! -e $venv/.torch-installed ]]; then
-    if ! python3 -m venv "$venv" >/dev/null 2>&1; then
-      rm -rf "$venv"
+  if [[ ! -e $torch_venv/.torch-installed && ! -x $torch_venv/bin/pip ]]; then
+    if ! python3 -m venv "$torch_venv" >/dev/null 2>&1; then
+      rm -rf "$torch_venv"
       apt_install python3-venv
-      python3 -m venv "$venv"
+      python3 -m venv "$torch_venv"
     fi
-    say "pip install $pin numpy into $venv"
-    "$venv/bin/pip" install -q "$pin" numpy >&2
-    touch "$venv/.torch-installed"
   fi
-  PY=$venv/bin/python
+  PY=$torch_venv/bin/python
+}
+
+# pip (network-bound) runs while cargo builds (CPU-bound): started here, waited for in torch_ready.
+torch_pid=
+start_torch_install() {
+  [[ -e $torch_venv/.torch-installed ]] && return
+  say "pip install $torch_pick numpy into $torch_venv (in the background, log $torch_venv/pip.log)"
+  ( "$torch_venv/bin/pip" install -q "$torch_pick" numpy >"$torch_venv/pip.log" 2>&1 && touch "$torch_venv/.torch-installed" ) &
+  torch_pid=$!
+}
+
+torch_ready() {
+  if [[ -n $torch_pid ]] && ! wait "$torch_pid"; then
+    tail -20 "$torch_venv/pip.log" >&2
+    die "pip install $torch_pick failed (log above)"
+  fi
   TORCH_DEVICE=$("$PY" -c 'import torch; print("cuda" if torch.cuda.is_available() else "cpu")')
   if [[ $TORCH_DEVICE == cpu ]] && command -v nvidia-smi >/dev/null; then
     say "WARNING: torch $("$PY" -c 'import torch; print(torch.__version__)') sees no CUDA device though nvidia-smi" \
-        "does (driver CUDA ${drv:-?}): the PyTorch baseline runs on the CPU"
+        "does (driver CUDA $driver_cuda): the PyTorch baseline runs on the CPU"
   fi
 }
 
 gpu_setup() {
   setup_rust
   setup_vulkan
-  setup_torch
+  setup_venv
+  start_torch_install
   say "building (cargo build --release --bins --example gpu_adapters)"
   "$CARGO" build --release --bins --example gpu_adapters >&2
   # The default weights (mk/weights.mk) with the venv's pip: a fresh system python may have none.
@@ -136,4 +158,5 @@ gpu_setup() {
   fi
   [[ -f $weights ]] || die "$weights: no such weights file"
   probe_adapters
+  torch_ready
 }

@@ -118,6 +118,17 @@ fn oversized_plan_is_split_or_refused_with_the_memory_it_needs() {
     assert!(msg.starts_with("--engine: texture too large for adapter test adapter"), "{msg}");
     assert!(msg.contains("MiB in all"), "{msg}");
     assert!(plan.total_bytes() > 3000 * 3 * 4 * 4, "the estimate counts the texel buffers");
+    // The memory budget: none known, or at least the estimate, passes; a byte less refuses,
+    // saying what it needs and what the budget is (and where that budget came from).
+    use surftex::engine::gpu::memory::{mib, BudgetSource, MemoryBudget};
+    let total = plan.total_bytes();
+    plan.check_budget(None, "test adapter").unwrap();
+    plan.check_budget(Some(MemoryBudget { bytes: total, source: BudgetSource::Adapter }), "test adapter").unwrap();
+    let err = plan.check_budget(Some(MemoryBudget { bytes: total - 1, source: BudgetSource::Adapter }), "test adapter").unwrap_err();
+    let msg = err.to_string();
+    assert_eq!(err.exit_code(), 2, "{msg}");
+    assert!(msg.contains(&format!("needs about {} of device memory", mib(total))), "{msg}");
+    assert!(msg.contains(&format!("the budget is {} (the adapter's device-local memory)", mib(total - 1))), "{msg}");
     // The transient tensors share buffers: less than one buffer each, never less than the
     // largest two that are live together (an activation and the gradient below it).
     assert!(plan.shared.iter().sum::<u64>() < plan.unshared_bytes(), "{:?}", plan.shared);
