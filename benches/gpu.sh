@@ -42,8 +42,23 @@ for f in "$mesh" "$style"; do
   [[ -f $f ]] || { echo "bench-gpu: $f: not found (set ASSETS=DIR with meshes/ and styles/, or GPU_MESH / GPU_STYLE)" >&2; exit 2; }
 done
 
+out=$(mktemp -d)
+trap 'rm -rf "$out"' EXIT
 source benches/gpu_setup.sh
-gpu_setup
+gpu_setup_build
+# The unwrap and precompute of every size (xatlas takes minutes on the bunny), all at once in
+# the background while the weights and torch arrive; each writes its precompute's JSON line.
+tables_pids=()
+for res in $sizes; do
+  ( u=$("$bin/unwrap" "$mesh" --resolution "$res" --cache-dir "$cache") &&
+    "$bin/precompute" "$(field "$u" obj)" --resolution "$res" --levels 6 --cache-dir "$cache" >"$out/pre$res.json" ) 2>"$out/pre$res.log" &
+  tables_pids+=($!)
+done
+say "unwrap + precompute of $(basename "$mesh") at ${sizes// /², }² started (cached)"
+gpu_setup_rest
+for i in "${!tables_pids[@]}"; do
+  wait "${tables_pids[$i]}" || { res=$(echo $sizes | cut -d' ' -f$((i + 1))); cat "$out/pre$res.log" >&2; die "unwrap/precompute at ${res}² failed (above)"; }
+done
 setup_s=$((SECONDS - start))
 card=$(field "$chosen" name)
 # The faster paths synth takes there (by capability, as GpuContext chooses them).
@@ -62,16 +77,12 @@ if [[ $(field "$chosen" cpu) == True ]]; then
 fi
 echo "bench-gpu: card: $card; PyTorch on $TORCH_DEVICE; set-up took ${setup_s} s" >&2
 
-out=$(mktemp -d)
-trap 'rm -rf "$out"' EXIT
 # On the CPU, the dense baseline at 1024² takes long per step: fewer timed steps there.
 if [[ $TORCH_DEVICE == cuda ]]; then torch_steps=(--steps 5 --warmup 2); else torch_steps=(--steps 2 --warmup 1); fi
 cpu_name=$(sed -n 's/^model name\s*: //p' /proc/cpuinfo 2>/dev/null | head -1)
 rows=()
 for res in $sizes; do
-  echo "bench-gpu: unwrap + precompute of $(basename "$mesh") at ${res}² (cached)" >&2
-  u=$("$bin/unwrap" "$mesh" --resolution "$res" --cache-dir "$cache")
-  p=$("$bin/precompute" "$(field "$u" obj)" --resolution "$res" --levels 6 --cache-dir "$cache")
+  p=$(cat "$out/pre$res.json")
   tables=$(field "$p" path)
   common=("$tables" "$style" --weights "$weights" --checkpoint-every 0 --quiet --milestones "")
   echo "bench-gpu: ${res}²: GPU engine on $card, $steps steps" >&2
@@ -83,12 +94,14 @@ for res in $sizes; do
   echo "bench-gpu: ${res}²: CPU engine, $cpu_steps steps ($threads threads)" >&2
   c=$("$bin/synth" "${common[@]}" --engine cpu --steps "$cpu_steps" --threads "$threads" --out "$out/cpu$res")
   texels=$(python3 -c 'import json,sys; print(json.loads(sys.argv[1])["groups"][0])' "$p")
-  echo "bench-gpu: ${res}²: PyTorch dense 2D on $TORCH_DEVICE, $texels pixels" >&2
-  t=$("$PY" benches/synth_torch_baseline.py --weights "$weights" --pixels "$texels" --threads "$threads" "${torch_steps[@]}" --device "$TORCH_DEVICE")
+  # The dense VGG's five 2×2 poolings need a 32² image at least (a tiny size's texel count is less).
+  tpix=$(( texels < 1024 ? 1024 : texels ))
+  echo "bench-gpu: ${res}²: PyTorch dense 2D on $TORCH_DEVICE, $tpix pixels" >&2
+  t=$("$PY" benches/synth_torch_baseline.py --weights "$weights" --pixels "$tpix" --threads "$threads" "${torch_steps[@]}" --device "$TORCH_DEVICE")
   l0g=$(sed -n 2p "$out/gpu$res/loss.csv" | cut -d, -f2)
   l0c=$(sed -n 2p "$out/cpu$res/loss.csv" | cut -d, -f2)
-  rows+=("$(python3 -c 'import json,sys; print(json.dumps({"res":int(sys.argv[1]),"texels":int(sys.argv[2]),"gpu":json.loads(sys.argv[3]),"cpu":json.loads(sys.argv[4]),"torch":json.loads(sys.argv[5]),"l0g":float(sys.argv[6]),"l0c":float(sys.argv[7]),"plain":json.loads(sys.argv[8]),"same":sys.argv[9]=="1","paths":sys.argv[10]}))' \
-    "$res" "$texels" "$g" "$c" "$t" "$l0g" "$l0c" "$gp" "$same" "$paths")")
+  rows+=("$(python3 -c 'import json,sys; print(json.dumps({"res":int(sys.argv[1]),"texels":int(sys.argv[2]),"gpu":json.loads(sys.argv[3]),"cpu":json.loads(sys.argv[4]),"torch":json.loads(sys.argv[5]),"l0g":float(sys.argv[6]),"l0c":float(sys.argv[7]),"plain":json.loads(sys.argv[8]),"same":sys.argv[9]=="1","paths":sys.argv[10],"tpix":int(sys.argv[11])}))' \
+    "$res" "$texels" "$g" "$c" "$t" "$l0g" "$l0c" "$gp" "$same" "$paths" "$tpix")")
 done
 
 python3 - "$threads" "$cpu_name" "$((SECONDS - start))" "$setup_s" "${rows[@]}" <<'PY'
@@ -101,6 +114,8 @@ for r in map(json.loads, sys.argv[5:]):
     card = g["adapter"]
     cpu = f"{cpu_name}, {threads} threads"
     tdev = t.get("device_name", t["device"] + f", {t['threads']} threads")
+    if r["tpix"] != r["texels"]:
+        tdev += f", {r['tpix']} pixels (32², the least 5 poolings take)"
     gs, cs, ts = g["seconds_per_step"], c["seconds_per_step"], t["seconds_per_step"]
     goal = "<= 0.25 s, <= 1.25x PyTorch" if r["res"] == 1024 else ""
     print(f"| s/step, bunny {r['res']}² ({r['texels']} texels) | {gs:.4f} on {card} | {cs:.4f} on {cpu} | "
