@@ -6,6 +6,13 @@
 //! - `quality PRECOMPUTE STYLE WEIGHTS [STEPS]`: final loss of a full synthesis on the surface
 //!   and of plain 2D synthesis by the same engine on a square image of the same pixel count.
 //!
+//! - `scaling WEIGHTS STEPS ROUNDS PRECOMPUTE...`: seconds per step per texel of the surface
+//!   network at each precompute's resolution (the bunny at 256², 512², 1024², 2048² in
+//!   `make bench-synth-scaling`), the resolutions interleaved round by round so that the
+//!   machine's load falls alike on all of them; per resolution the median over rounds of each
+//!   round's median step, wall and CPU seconds, the engine's recompute plan and its predicted
+//!   peak, and the ratios to the first precompute.
+//!
 //! Each prints one JSON line.
 
 use std::path::Path;
@@ -102,8 +109,49 @@ fn main() {
                 })
             );
         }
+        "scaling" => {
+            let vgg = Vgg::load(Path::new(&args[1])).unwrap();
+            let steps: usize = args[2].parse().unwrap();
+            let rounds: usize = args[3].parse().unwrap();
+            let pres: Vec<Precompute> = args[4..].iter().map(|p| Precompute::open(Path::new(p)).unwrap()).collect();
+            let net = Network::new(&vgg, &LayerSet::All, "bench").unwrap();
+            // Targets from a small dense image (their values do not change the cost).
+            let targets = CpuEngine::new(&net, Domain::Grid { width: 64, height: 64 })
+                .unwrap()
+                .grams(&initial_texels(64 * 64, 7).iter().map(|v| v * 5.0).collect::<Vec<_>>())
+                .unwrap();
+            let mut per: Vec<(Vec<f64>, Vec<f64>)> = vec![(Vec::new(), Vec::new()); pres.len()];
+            let mut plans = vec![(Vec::new(), 0usize); pres.len()];
+            for round in 0..rounds {
+                for (j, pre) in pres.iter().enumerate() {
+                    // The engine synth builds by default (its plan where the memory suffices).
+                    let mut engine = CpuEngine::new(&net, Domain::Surface(pre.tables())).unwrap();
+                    plans[j] = (engine.recompute().to_vec(), engine.peak_bytes());
+                    let (w, c) = median_step(&mut engine, &targets, steps);
+                    eprintln!("scaling: round {round}, {} texels: {w:.3} s/step wall, {c:.3} CPU", engine.locations());
+                    per[j].0.push(w);
+                    per[j].1.push(c);
+                }
+            }
+            let texels: Vec<usize> = pres.iter().map(|p| p.tables().levels[0].count).collect();
+            let rows: Vec<serde_json::Value> = (0..pres.len())
+                .map(|j| {
+                    let (w, c) = (median(per[j].0.clone()), median(per[j].1.clone()));
+                    let (w0, c0) = (median(per[0].0.clone()), median(per[0].1.clone()));
+                    let (n, n0) = (texels[j] as f64, texels[0] as f64);
+                    serde_json::json!({
+                        "resolution": pres[j].header().width, "texels": texels[j],
+                        "seconds_per_step": w, "cpu_seconds_per_step": c,
+                        "wall_per_texel_ratio": (w / n) / (w0 / n0), "cpu_per_texel_ratio": (c / n) / (c0 / n0),
+                        "rounds_wall": per[j].0, "rounds_cpu": per[j].1,
+                        "recompute": plans[j].0, "peak_bytes_estimate": plans[j].1,
+                    })
+                })
+                .collect();
+            println!("{}", serde_json::json!({ "threads": rayon::current_num_threads(), "steps": steps, "rounds": rounds, "scales": rows }));
+        }
         _ => {
-            eprintln!("usage: synth-bench speed PRECOMPUTE WEIGHTS [STEPS] | quality PRECOMPUTE STYLE WEIGHTS [STEPS]");
+            eprintln!("usage: synth-bench speed PRECOMPUTE WEIGHTS [STEPS] | quality PRECOMPUTE STYLE WEIGHTS [STEPS] | scaling WEIGHTS STEPS ROUNDS PRECOMPUTE...");
             std::process::exit(2);
         }
     }

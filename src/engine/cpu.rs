@@ -89,11 +89,53 @@ impl Buffers {
     }
 }
 
+/// Gather tiles kept across convs and steps. A rayon `for_each_init` makes a fresh scratch
+/// per split of the tile loop (many per conv, more where work is stolen), and a fresh 8 MB
+/// tile costs its page faults and the zeroing of `resize`: 3–4% of a 256² step in the profile
+/// (`clear_page_erms`, `memset` under `conv_forward`/`conv_backward`). A tile taken from here
+/// is not zeroed: both gathers write every element before the GEMM reads it. The pool holds
+/// at most as many tiles as were ever in use at once (one per worker, two where a worker
+/// steals a tile job while it waits inside a GEMM's column blocks), already counted in
+/// [`CpuEngine::peak_bytes`]'s tiles.
+#[derive(Default)]
+struct Tiles(Mutex<Vec<Vec<f32>>>);
+
+/// A tile lent by [`Tiles`], given back when the split that took it ends.
+struct Tile<'t> {
+    v: Vec<f32>,
+    pool: &'t Tiles,
+}
+
+impl Tiles {
+    fn lend(&self) -> Tile<'_> {
+        let v = self.0.lock().unwrap_or_else(|e| e.into_inner()).pop().unwrap_or_default();
+        Tile { v, pool: self }
+    }
+}
+
+impl Tile<'_> {
+    /// The first `len` floats of the tile, grown if needed; contents as left by the last user.
+    fn get(&mut self, len: usize) -> &mut [f32] {
+        if self.v.len() < len {
+            self.v.resize(len, 0.0);
+        }
+        &mut self.v[..len]
+    }
+}
+
+impl Drop for Tile<'_> {
+    fn drop(&mut self) {
+        let v = std::mem::take(&mut self.v);
+        self.pool.0.lock().unwrap_or_else(|e| e.into_inner()).push(v);
+    }
+}
+
 /// The CPU engine of one network on one domain.
 pub struct CpuEngine<'a> {
     net: &'a Network,
     domain: Domain<'a>,
     buffers: Buffers,
+    tiles: Tiles,
     /// Per block (level) of the forward pass: are its conv outputs dropped in the forward and
     /// recomputed from the block's input in the backward? See [`CpuEngine::set_recompute`].
     recompute: Vec<bool>,
@@ -110,7 +152,7 @@ impl<'a> CpuEngine<'a> {
                 net.levels_needed()
             )));
         }
-        let mut e = CpuEngine { net, domain, buffers: Buffers::default(), recompute: Vec::new() };
+        let mut e = CpuEngine { net, domain, buffers: Buffers::default(), tiles: Tiles::default(), recompute: Vec::new() };
         e.recompute = (0..e.blocks().len()).map(|b| b == 0 && e.block_floats(b) > RECOMPUTE_FIRST_BLOCK_FLOATS).collect();
         Ok(e)
     }
@@ -379,12 +421,9 @@ impl<'a> CpuEngine<'a> {
         let rows = tile_rows(k);
         let blocks = col_blocks(n.div_ceil(rows), cout);
         let mut y = self.buffers.take_overwritten(n * cout);
-        y.par_chunks_mut(rows * cout).enumerate().for_each_init(Vec::new, |scratch: &mut Vec<f32>, (ti, yc)| {
+        y.par_chunks_mut(rows * cout).enumerate().for_each_init(|| self.tiles.lend(), |tile, (ti, yc)| {
             let m = yc.len() / cout;
-            if scratch.len() < m * k {
-                scratch.resize(m * k, 0.0);
-            }
-            let a = &mut scratch[..m * k];
+            let a = tile.get(m * k);
             self.domain.gather_forward(level, x, cin, ti * rows, a);
             for row in yc.chunks_exact_mut(cout) {
                 row.copy_from_slice(&conv.bias);
@@ -405,12 +444,9 @@ impl<'a> CpuEngine<'a> {
         let rows = tile_rows(k);
         let blocks = col_blocks(n.div_ceil(rows), cin);
         let mut dx = self.buffers.take_overwritten(n * cin);
-        dx.par_chunks_mut(rows * cin).enumerate().for_each_init(Vec::new, |scratch: &mut Vec<f32>, (ti, dc)| {
+        dx.par_chunks_mut(rows * cin).enumerate().for_each_init(|| self.tiles.lend(), |tile, (ti, dc)| {
             let m = dc.len() / cin;
-            if scratch.len() < m * k {
-                scratch.resize(m * k, 0.0);
-            }
-            let b = &mut scratch[..m * k];
+            let b = tile.get(m * k);
             self.domain.gather_backward(level, dz, cout, ti * rows, b);
             matmul_col_blocks(m, cin, k, b, &conv.backward, dc, false, blocks);
         });
