@@ -40,8 +40,16 @@ const RECOMPUTE_FIRST_BLOCK_FLOATS: usize = 64 << 20;
 /// them saves the page faults and zeroing of fresh large allocations (~8% of a step).
 /// Also counts the floats handed out and not yet given back, and their high-water mark (what
 /// [`CpuEngine::peak_bytes`] predicts; checked by a test).
+///
+/// Big buffers (over [`POOL_MAX_FLOATS`]) are kept only until the next big one is taken: that
+/// take reuses one of the same size if there is one (the backward pass gives back an
+/// activation and takes a gradient of the same shape right after, at every conv whose input
+/// and output widths agree) and frees every other, so the memory held is never more than the
+/// live floats plus the reused buffer's spare capacity (at most 1/16), and a step at 1024²
+/// pays the page faults and zeroing of fresh pages for about half as many floats. Whatever is
+/// still kept is freed when a step ends ([`Buffers::release_big`]).
 #[derive(Default)]
-struct Buffers(Mutex<Vec<Vec<f32>>>, Mutex<(usize, usize)>);
+struct Buffers(Mutex<Vec<Vec<f32>>>, Mutex<(usize, usize)>, Mutex<Vec<Vec<f32>>>);
 
 impl Buffers {
     /// A zeroed buffer of `len` floats, reusing the smallest pooled one that fits.
@@ -68,6 +76,13 @@ impl Buffers {
             c.0 += len;
             c.1 = c.1.max(c.0);
         }
+        if len > POOL_MAX_FLOATS {
+            let mut big = self.2.lock().unwrap_or_else(|e| e.into_inner());
+            let fits = (0..big.len()).find(|&i| (len..=len + len / 16).contains(&big[i].capacity()));
+            let v = fits.map(|i| big.swap_remove(i));
+            big.clear();
+            return v.unwrap_or_else(|| Vec::with_capacity(len));
+        }
         let mut pool = self.0.lock().unwrap_or_else(|e| e.into_inner());
         let best = (0..pool.len()).filter(|&i| pool[i].capacity() >= len).min_by_key(|&i| pool[i].capacity());
         match best {
@@ -75,8 +90,8 @@ impl Buffers {
             None => Vec::with_capacity(len),
         }
     }
-    /// Keep `v` for reuse, unless it is big: big buffers go back to the system, so that the
-    /// memory of levels already done is really freed (the peak at high resolutions matters
+    /// Keep `v` for reuse; a big one only until the next big take (see [`Buffers`]), so that
+    /// the memory of levels already done is really freed (the peak at high resolutions matters
     /// more than their page faults).
     fn give(&self, v: Vec<f32>) {
         {
@@ -85,7 +100,13 @@ impl Buffers {
         }
         if v.capacity() <= POOL_MAX_FLOATS {
             self.0.lock().unwrap_or_else(|e| e.into_inner()).push(v);
+        } else {
+            self.2.lock().unwrap_or_else(|e| e.into_inner()).push(v);
         }
+    }
+    /// Free the big buffers kept for reuse (at the end of a step).
+    fn release_big(&self) {
+        self.2.lock().unwrap_or_else(|e| e.into_inner()).clear();
     }
 }
 
@@ -337,6 +358,7 @@ impl<'a> CpuEngine<'a> {
             }
         }
         self.buffers.give(x);
+        self.buffers.release_big();
         Ok(acts)
     }
 
@@ -460,7 +482,9 @@ impl Engine for CpuEngine<'_> {
     }
 
     fn grams(&mut self, rgb: &[f32]) -> Result<Vec<Gram>> {
-        Ok(self.forward(rgb, false)?.0)
+        let grams = self.forward(rgb, false)?.0;
+        self.buffers.release_big();
+        Ok(grams)
     }
 
     fn content_features(&mut self, rgb: &[f32]) -> Result<Vec<Vec<f32>>> {
@@ -550,6 +574,7 @@ impl Engine for CpuEngine<'_> {
         preprocess_backward(net.preprocessing, &dx, &mut grad[..dx.len()]);
         self.buffers.give(dx);
         self.buffers.give(x);
+        self.buffers.release_big();
         Ok(Loss { total: style + content_loss, per_layer, style, content: content_loss })
     }
 }
