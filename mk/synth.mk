@@ -15,3 +15,16 @@ $(SYNTH_VENV)/.torch-installed:
 bench-synth: $(WEIGHTS) $(SYNTH_VENV)/.torch-installed
 	$(CARGO) build --release --bins
 	benches/synth.sh $(SYNTH_BIN) $(SYNTH_VENV)/bin/python $(WEIGHTS) $(CACHE)
+
+# The CPU step's cost per texel as textures grow (issue 16 item 3): the bunny at SCALING_RES,
+# SCALING_ROUNDS rounds with the resolutions interleaved, SCALING_STEPS timed steps each; wall
+# and CPU seconds per texel as ratios to the first resolution, with each engine's recompute
+# plan. See benches/synth_scaling.sh. 2048² needs ~4 GB and ~1 CPU-minute per step.
+SCALING_RES    ?= 256 512 1024 2048
+SCALING_STEPS  ?= 2
+SCALING_ROUNDS ?= 3
+.PHONY: bench-synth-scaling
+bench-synth-scaling: $(WEIGHTS)
+	$(CARGO) build --release --bin unwrap --bin precompute
+	SCALING_RES="$(SCALING_RES)" SCALING_STEPS=$(SCALING_STEPS) SCALING_ROUNDS=$(SCALING_ROUNDS) \
+	  benches/synth_scaling.sh $(SYNTH_BIN) $(WEIGHTS) $(CACHE)

@@ -45,9 +45,11 @@ const RECOMPUTE_FIRST_BLOCK_FLOATS: usize = 64 << 20;
 /// take reuses one of the same size if there is one (the backward pass gives back an
 /// activation and takes a gradient of the same shape right after, at every conv whose input
 /// and output widths agree) and frees every other, so the memory held is never more than the
-/// live floats plus the reused buffer's spare capacity (at most 1/16), and a step at 1024²
-/// pays the page faults and zeroing of fresh pages for about half as many floats. Whatever is
-/// still kept is freed when a step ends ([`Buffers::release_big`]).
+/// live floats plus the reused buffer's spare capacity (at most 1/16). The forward pass still
+/// takes fresh pages, most of the backward's buffers are reused: at 1024² a step's system time
+/// (page faults, kernel zeroing) fell by about 30%, its CPU time by ~9% (`benches/synth.rs
+/// scaling`, interleaved). Whatever is still kept is freed when a step ends
+/// ([`Buffers::release_big`]).
 #[derive(Default)]
 struct Buffers(Mutex<Vec<Vec<f32>>>, Mutex<(usize, usize)>, Mutex<Vec<Vec<f32>>>);
 
