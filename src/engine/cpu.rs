@@ -114,8 +114,9 @@ impl Buffers {
 
 /// Gather tiles kept across convs and steps. A rayon `for_each_init` makes a fresh scratch
 /// per split of the tile loop (many per conv, more where work is stolen), and a fresh 8 MB
-/// tile costs its page faults and the zeroing of `resize`: 3–4% of a 256² step in the profile
-/// (`clear_page_erms`, `memset` under `conv_forward`/`conv_backward`). A tile taken from here
+/// tile costs its page faults and the zeroing of `resize` (`clear_page_erms` and `memset`
+/// under the tile loops in the profile); with the pool a 256² step took 0.70 instead of 0.78
+/// CPU s (3 interleaved runs each, loaded machine, `benches/synth.rs speed`). A tile taken from here
 /// is not zeroed: both gathers write every element before the GEMM reads it. The pool holds
 /// at most as many tiles as were ever in use at once (one per worker, two where a worker
 /// steals a tile job while it waits inside a GEMM's column blocks), already counted in
@@ -578,5 +579,53 @@ impl Engine for CpuEngine<'_> {
         self.buffers.give(x);
         self.buffers.release_big();
         Ok(Loss { total: style + content_loss, per_layer, style, content: content_loss })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn kept_big(b: &Buffers) -> usize {
+        b.2.lock().unwrap().len()
+    }
+
+    #[test]
+    fn a_big_buffer_is_reused_by_the_next_take_of_its_size_and_the_others_are_freed() {
+        let b = Buffers::default();
+        let n = 2 * POOL_MAX_FLOATS;
+        b.give(b.take(n));
+        b.give(b.take(2 * n));
+        assert_eq!(kept_big(&b), 1, "taking the 2n buffer freed the n one");
+        let (a, c) = (b.take(2 * n), b.take(3 * n));
+        b.give(a);
+        b.give(c);
+        assert_eq!(kept_big(&b), 2);
+        let w = b.take(2 * n - 16);
+        assert_eq!(w.capacity(), 2 * n, "the 2n buffer reused (within 1/16)");
+        assert_eq!(kept_big(&b), 0, "every other big buffer freed by a big take");
+        b.give(w);
+        // The same size: the same allocation, zeroed by `take`.
+        let mut v = b.take(n);
+        let at = v.as_ptr();
+        v[3] = 7.0;
+        b.give(v);
+        let v = b.take(n);
+        assert_eq!(v.as_ptr(), at);
+        assert!(v.iter().all(|&x| x == 0.0));
+        b.give(v);
+        // More than 1/16 too big: a fresh buffer of the size asked for, the kept one freed.
+        let m = n - n / 8;
+        let u = b.take_overwritten(m);
+        assert_eq!((u.capacity(), kept_big(&b)), (m, 0));
+        b.give(u);
+        assert_eq!(kept_big(&b), 1);
+        b.release_big();
+        assert_eq!(kept_big(&b), 0);
+        // Small buffers stay pooled across steps.
+        b.give(b.take(16));
+        b.release_big();
+        assert_eq!(b.0.lock().unwrap().len(), 1);
+        assert_eq!(b.1.lock().unwrap().0, 0, "every float given back");
     }
 }
