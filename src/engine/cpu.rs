@@ -40,8 +40,18 @@ const RECOMPUTE_FIRST_BLOCK_FLOATS: usize = 64 << 20;
 /// them saves the page faults and zeroing of fresh large allocations (~8% of a step).
 /// Also counts the floats handed out and not yet given back, and their high-water mark (what
 /// [`CpuEngine::peak_bytes`] predicts; checked by a test).
+///
+/// Big buffers (over [`POOL_MAX_FLOATS`]) are kept only until the next big one is taken: that
+/// take reuses one of the same size if there is one (the backward pass gives back an
+/// activation and takes a gradient of the same shape right after, at every conv whose input
+/// and output widths agree) and frees every other, so the memory held is never more than the
+/// live floats plus the reused buffer's spare capacity (at most 1/16). The forward pass still
+/// takes fresh pages, most of the backward's buffers are reused: at 1024² a step's system time
+/// (page faults, kernel zeroing) fell by about 30%, its CPU time by ~9% (`benches/synth.rs
+/// scaling`, interleaved). Whatever is still kept is freed when a step ends
+/// ([`Buffers::release_big`]).
 #[derive(Default)]
-struct Buffers(Mutex<Vec<Vec<f32>>>, Mutex<(usize, usize)>);
+struct Buffers(Mutex<Vec<Vec<f32>>>, Mutex<(usize, usize)>, Mutex<Vec<Vec<f32>>>);
 
 impl Buffers {
     /// A zeroed buffer of `len` floats, reusing the smallest pooled one that fits.
@@ -68,6 +78,13 @@ impl Buffers {
             c.0 += len;
             c.1 = c.1.max(c.0);
         }
+        if len > POOL_MAX_FLOATS {
+            let mut big = self.2.lock().unwrap_or_else(|e| e.into_inner());
+            let fits = (0..big.len()).find(|&i| (len..=len + len / 16).contains(&big[i].capacity()));
+            let v = fits.map(|i| big.swap_remove(i));
+            big.clear();
+            return v.unwrap_or_else(|| Vec::with_capacity(len));
+        }
         let mut pool = self.0.lock().unwrap_or_else(|e| e.into_inner());
         let best = (0..pool.len()).filter(|&i| pool[i].capacity() >= len).min_by_key(|&i| pool[i].capacity());
         match best {
@@ -75,8 +92,8 @@ impl Buffers {
             None => Vec::with_capacity(len),
         }
     }
-    /// Keep `v` for reuse, unless it is big: big buffers go back to the system, so that the
-    /// memory of levels already done is really freed (the peak at high resolutions matters
+    /// Keep `v` for reuse; a big one only until the next big take (see [`Buffers`]), so that
+    /// the memory of levels already done is really freed (the peak at high resolutions matters
     /// more than their page faults).
     fn give(&self, v: Vec<f32>) {
         {
@@ -85,7 +102,55 @@ impl Buffers {
         }
         if v.capacity() <= POOL_MAX_FLOATS {
             self.0.lock().unwrap_or_else(|e| e.into_inner()).push(v);
+        } else {
+            self.2.lock().unwrap_or_else(|e| e.into_inner()).push(v);
         }
+    }
+    /// Free the big buffers kept for reuse (at the end of a step).
+    fn release_big(&self) {
+        self.2.lock().unwrap_or_else(|e| e.into_inner()).clear();
+    }
+}
+
+/// Gather tiles kept across convs and steps. A rayon `for_each_init` makes a fresh scratch
+/// per split of the tile loop (many per conv, more where work is stolen), and a fresh 8 MB
+/// tile costs its page faults and the zeroing of `resize` (`clear_page_erms` and `memset`
+/// under the tile loops in the profile); with the pool a 256² step took 0.70 instead of 0.78
+/// CPU s (3 interleaved runs each, loaded machine, `benches/synth.rs speed`). A tile taken from here
+/// is not zeroed: both gathers write every element before the GEMM reads it. The pool holds
+/// at most as many tiles as were ever in use at once (one per worker, two where a worker
+/// steals a tile job while it waits inside a GEMM's column blocks), already counted in
+/// [`CpuEngine::peak_bytes`]'s tiles.
+#[derive(Default)]
+struct Tiles(Mutex<Vec<Vec<f32>>>);
+
+/// A tile lent by [`Tiles`], given back when the split that took it ends.
+struct Tile<'t> {
+    v: Vec<f32>,
+    pool: &'t Tiles,
+}
+
+impl Tiles {
+    fn lend(&self) -> Tile<'_> {
+        let v = self.0.lock().unwrap_or_else(|e| e.into_inner()).pop().unwrap_or_default();
+        Tile { v, pool: self }
+    }
+}
+
+impl Tile<'_> {
+    /// The first `len` floats of the tile, grown if needed; contents as left by the last user.
+    fn get(&mut self, len: usize) -> &mut [f32] {
+        if self.v.len() < len {
+            self.v.resize(len, 0.0);
+        }
+        &mut self.v[..len]
+    }
+}
+
+impl Drop for Tile<'_> {
+    fn drop(&mut self) {
+        let v = std::mem::take(&mut self.v);
+        self.pool.0.lock().unwrap_or_else(|e| e.into_inner()).push(v);
     }
 }
 
@@ -94,6 +159,7 @@ pub struct CpuEngine<'a> {
     net: &'a Network,
     domain: Domain<'a>,
     buffers: Buffers,
+    tiles: Tiles,
     /// Per block (level) of the forward pass: are its conv outputs dropped in the forward and
     /// recomputed from the block's input in the backward? See [`CpuEngine::set_recompute`].
     recompute: Vec<bool>,
@@ -110,7 +176,7 @@ impl<'a> CpuEngine<'a> {
                 net.levels_needed()
             )));
         }
-        let mut e = CpuEngine { net, domain, buffers: Buffers::default(), recompute: Vec::new() };
+        let mut e = CpuEngine { net, domain, buffers: Buffers::default(), tiles: Tiles::default(), recompute: Vec::new() };
         e.recompute = (0..e.blocks().len()).map(|b| b == 0 && e.block_floats(b) > RECOMPUTE_FIRST_BLOCK_FLOATS).collect();
         Ok(e)
     }
@@ -295,6 +361,7 @@ impl<'a> CpuEngine<'a> {
             }
         }
         self.buffers.give(x);
+        self.buffers.release_big();
         Ok(acts)
     }
 
@@ -379,12 +446,9 @@ impl<'a> CpuEngine<'a> {
         let rows = tile_rows(k);
         let blocks = col_blocks(n.div_ceil(rows), cout);
         let mut y = self.buffers.take_overwritten(n * cout);
-        y.par_chunks_mut(rows * cout).enumerate().for_each_init(Vec::new, |scratch: &mut Vec<f32>, (ti, yc)| {
+        y.par_chunks_mut(rows * cout).enumerate().for_each_init(|| self.tiles.lend(), |tile, (ti, yc)| {
             let m = yc.len() / cout;
-            if scratch.len() < m * k {
-                scratch.resize(m * k, 0.0);
-            }
-            let a = &mut scratch[..m * k];
+            let a = tile.get(m * k);
             self.domain.gather_forward(level, x, cin, ti * rows, a);
             for row in yc.chunks_exact_mut(cout) {
                 row.copy_from_slice(&conv.bias);
@@ -405,12 +469,9 @@ impl<'a> CpuEngine<'a> {
         let rows = tile_rows(k);
         let blocks = col_blocks(n.div_ceil(rows), cin);
         let mut dx = self.buffers.take_overwritten(n * cin);
-        dx.par_chunks_mut(rows * cin).enumerate().for_each_init(Vec::new, |scratch: &mut Vec<f32>, (ti, dc)| {
+        dx.par_chunks_mut(rows * cin).enumerate().for_each_init(|| self.tiles.lend(), |tile, (ti, dc)| {
             let m = dc.len() / cin;
-            if scratch.len() < m * k {
-                scratch.resize(m * k, 0.0);
-            }
-            let b = &mut scratch[..m * k];
+            let b = tile.get(m * k);
             self.domain.gather_backward(level, dz, cout, ti * rows, b);
             matmul_col_blocks(m, cin, k, b, &conv.backward, dc, false, blocks);
         });
@@ -424,7 +485,9 @@ impl Engine for CpuEngine<'_> {
     }
 
     fn grams(&mut self, rgb: &[f32]) -> Result<Vec<Gram>> {
-        Ok(self.forward(rgb, false)?.0)
+        let grams = self.forward(rgb, false)?.0;
+        self.buffers.release_big();
+        Ok(grams)
     }
 
     fn content_features(&mut self, rgb: &[f32]) -> Result<Vec<Vec<f32>>> {
@@ -514,6 +577,55 @@ impl Engine for CpuEngine<'_> {
         preprocess_backward(net.preprocessing, &dx, &mut grad[..dx.len()]);
         self.buffers.give(dx);
         self.buffers.give(x);
+        self.buffers.release_big();
         Ok(Loss { total: style + content_loss, per_layer, style, content: content_loss })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn kept_big(b: &Buffers) -> usize {
+        b.2.lock().unwrap().len()
+    }
+
+    #[test]
+    fn a_big_buffer_is_reused_by_the_next_take_of_its_size_and_the_others_are_freed() {
+        let b = Buffers::default();
+        let n = 2 * POOL_MAX_FLOATS;
+        b.give(b.take(n));
+        b.give(b.take(2 * n));
+        assert_eq!(kept_big(&b), 1, "taking the 2n buffer freed the n one");
+        let (a, c) = (b.take(2 * n), b.take(3 * n));
+        b.give(a);
+        b.give(c);
+        assert_eq!(kept_big(&b), 2);
+        let w = b.take(2 * n - 16);
+        assert_eq!(w.capacity(), 2 * n, "the 2n buffer reused (within 1/16)");
+        assert_eq!(kept_big(&b), 0, "every other big buffer freed by a big take");
+        b.give(w);
+        // The same size: the same allocation, zeroed by `take`.
+        let mut v = b.take(n);
+        let at = v.as_ptr();
+        v[3] = 7.0;
+        b.give(v);
+        let v = b.take(n);
+        assert_eq!(v.as_ptr(), at);
+        assert!(v.iter().all(|&x| x == 0.0));
+        b.give(v);
+        // More than 1/16 too big: a fresh buffer of the size asked for, the kept one freed.
+        let m = n - n / 8;
+        let u = b.take_overwritten(m);
+        assert_eq!((u.capacity(), kept_big(&b)), (m, 0));
+        b.give(u);
+        assert_eq!(kept_big(&b), 1);
+        b.release_big();
+        assert_eq!(kept_big(&b), 0);
+        // Small buffers stay pooled across steps.
+        b.give(b.take(16));
+        b.release_big();
+        assert_eq!(b.0.lock().unwrap().len(), 1);
+        assert_eq!(b.1.lock().unwrap().0, 0, "every float given back");
     }
 }
