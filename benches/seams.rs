@@ -6,9 +6,12 @@
 //!    texels + gutter), same exemplar, seed and steps; beside them the ratio of a 2D texture of
 //!    the same exemplar laid straight on the same atlas (tiled at one exemplar pixel per texel,
 //!    the scale synthesis reproduces). Level 0 and mip level 1.
-//! 2. **Dot measure** (`surftex::measure::dots`) of the dots exemplar synthesized on a closed
-//!    curved mesh (spot) and on a flat isometric grid (a unit square, UV = xy) through the same
-//!    chain: median aspect ratio and radius spread.
+//! 2. **Dot measure** (`surftex::measure::dots`) of the dots exemplar synthesized on closed
+//!    curved meshes (`DOTS_MESHES`, default spot,cheburashka) and on a flat isometric grid (a
+//!    unit square, UV = xy) through the same chain, at `DOTS_RES`² (default `SEAMS_RES`),
+//!    style scale `DOTS_STYLE_SCALE` (default 1), `DOTS_STEPS` steps: median aspect ratio and
+//!    radius spread, each mesh's aspect minus the flat grid's. `DOTS_KEEP=DIR` keeps each
+//!    texture and the measure's mask (`dots::mask`) there.
 //! 3. **Precompute time** on bunny at `PRECOMPUTE_RES`² (default 1024, 6 levels): the old rule
 //!    and the new one, alternating, best of `PRECOMPUTE_REPS` (default 3) each, wall and CPU
 //!    seconds (CPU time is the steadier figure on a shared machine), as ratios.
@@ -57,7 +60,6 @@ struct Synth {
     /// The first version of the measure (samples 0.75 px along each face's UV normal).
     uv_offset: seam::SeamMeasure,
     mip1: seam::SeamMeasure,
-    out: PathBuf,
     seconds: f64,
 }
 
@@ -69,7 +71,18 @@ fn synthesize(pre: &Path, style: &Path, weights: &Path, steps: usize, out: &Path
     let r = synth::run(&o).expect("synth");
     let (mesh, img, _) = surftex::measure::load_textured(out).expect("read output");
     let links = mesh.topology().links;
-    Synth { seam: seam::measure(&mesh, &links, &img), uv_offset: seam::measure_with(&mesh, &links, &img, seam::Placement::UvOffset), mip1: seam::measure(&mesh, &links, &seam::mip(&img)), out: out.to_path_buf(), seconds: r.seconds }
+    Synth { seam: seam::measure(&mesh, &links, &img), uv_offset: seam::measure_with(&mesh, &links, &img, seam::Placement::UvOffset), mip1: seam::measure(&mesh, &links, &seam::mip(&img)), seconds: r.seconds }
+}
+
+/// A dots synthesis (no seam measures): the output directory and the synthesis seconds.
+fn synthesize_dots(pre: &Path, style: &Path, weights: &Path, steps: usize, scale: f64, out: &Path) -> (PathBuf, f64) {
+    let mut o = synth::Options::new(pre.to_path_buf(), style.to_path_buf(), weights.to_path_buf(), out.to_path_buf());
+    o.steps = steps;
+    o.milestones = vec![steps * 2 / 5, steps * 4 / 5];
+    o.checkpoint_every = 0;
+    o.style_scale = scale;
+    let r = synth::run(&o).expect("synth");
+    (out.to_path_buf(), r.seconds)
 }
 
 /// The exemplar tiled over a W×H atlas at one exemplar pixel per texel.
@@ -97,6 +110,9 @@ fn main() {
     let pre_reps: usize = env("PRECOMPUTE_REPS", "3").parse().unwrap();
     let style = assets.join("styles").join(env("SEAMS_STYLE", "pebbles.jpg"));
     let dots_style = assets.join("styles/dots.png");
+    let dot_res: u32 = env("DOTS_RES", &res.to_string()).parse().unwrap();
+    let dot_scale: f64 = env("DOTS_STYLE_SCALE", "1").parse().unwrap();
+    let dots_keep = std::env::var_os("DOTS_KEEP").map(PathBuf::from);
     let parts = env("SEAMS_PARTS", "seams,dots,precompute");
     let meshes = if parts.contains("seams") { env("SEAMS_MESHES", "spot,stanford-bunny,fandisk,rocker-arm") } else { String::new() };
     let work = tempfile::tempdir().unwrap();
@@ -130,27 +146,51 @@ fn main() {
             "old_uv_offset": r[0].uv_offset.ratio, "new_uv_offset": r[1].uv_offset.ratio, "old_mip1": r[0].mip1.ratio, "new_mip1": r[1].mip1.ratio, "atlas_2d_mip1": f1.ratio}));
     }
 
-    // 2. Dots: closed curved mesh vs flat grid, same chain (precompute, synth, written texture).
-    let mut dot_rows = Vec::new();
-    let dot_meshes = if parts.contains("dots") { vec![("spot (closed, curved)", unwrapped(&assets, &cache, "spot", res)), ("flat grid", precompute::shapes::grid(32, 1.0))] } else { Vec::new() };
+    // 2. Dots: closed curved meshes vs the flat grid, same chain (precompute, synth, written
+    // texture), same exemplar, style scale, resolution and steps.
+    let mut dot_rows: Vec<(String, dots::DotMeasure, f64)> = Vec::new();
+    let mut dot_meshes: Vec<(String, Mesh)> = Vec::new();
+    if parts.contains("dots") {
+        for name in env("DOTS_MESHES", "spot,cheburashka").split(',').filter(|s| !s.is_empty()) {
+            dot_meshes.push((name.to_string(), unwrapped(&assets, &cache, name, dot_res)));
+        }
+        dot_meshes.push(("flat grid".to_string(), precompute::shapes::grid(32, 1.0)));
+    }
     for (label, mesh) in dot_meshes {
         let dir = w.join(format!("dots-{}", dot_rows.len()));
         std::fs::create_dir_all(&dir).unwrap();
-        let t = tables(&mesh, res, BorderRule::Continue, &dir.join("tables.stp"));
-        let s = synthesize(&t, &dots_style, &weights, dot_steps, &dir.join("out"));
+        let t = tables(&mesh, dot_res, BorderRule::Continue, &dir.join("tables.stp"));
+        let (s, secs) = synthesize_dots(&t, &dots_style, &weights, dot_steps, dot_scale, &dir.join("out"));
         let pre = Precompute::open(&t).unwrap();
-        let (_, img, _) = surftex::measure::load_textured(&s.out).unwrap();
+        let (_, img, _) = surftex::measure::load_textured(&s).unwrap();
         let d = dots::of_texture(&pre, &img).unwrap();
-        dot_rows.push((label, d));
-    }
-    let dots_json = if dot_rows.len() == 2 {
-        let (c, f) = (dot_rows[0].1, dot_rows[1].1);
-        println!("dots ({dot_steps} steps): {:<22} {:>5} {:>14} {:>12} {:>10}", "mesh", "dots", "median aspect", "mean radius", "radius cv");
-        for (label, d) in &dot_rows {
-            println!("                  {:<22} {:>5} {:>14.3} {:>12.2} {:>10.3}", label, d.dots, d.median_aspect, d.mean_radius, d.radius_cv);
+        if let Some(keep) = &dots_keep {
+            // The output, its tables (`inspect DIR --dots DIR/tables.stp` measures it again) and
+            // what the measure saw in the texture, to look at.
+            let keep = keep.join(label.replace(' ', "-"));
+            std::fs::create_dir_all(&keep).unwrap();
+            for f in ["texture.png", "mesh.glb"] {
+                std::fs::copy(s.join(f), keep.join(f)).unwrap();
+            }
+            std::fs::copy(&t, keep.join("tables.stp")).unwrap();
+            std::fs::write(keep.join("mask.png"), synth::image_io::png_bytes(&dots::mask(&pre, &img).unwrap()).unwrap()).unwrap();
         }
-        println!("dot aspect: curved − flat = {:+.3} (goal within ±0.05); radius cv curved/flat = {:.2}x", c.median_aspect - f.median_aspect, c.radius_cv / f.radius_cv);
-        serde_json::json!({"curved": c.json(), "flat": f.json()})
+        dot_rows.push((label, d, secs));
+    }
+    let dots_json = if let Some((_, f, _)) = dot_rows.last().filter(|_| dot_rows.len() >= 2) {
+        let f = *f;
+        println!("dots ({dot_steps} steps, {dot_res}², style scale {dot_scale}): {:<14} {:>5} {:>14} {:>12} {:>10} {:>10} {:>8}", "mesh", "dots", "median aspect", "mean radius", "radius cv", "− flat", "synth s");
+        for (label, d, secs) in &dot_rows {
+            println!("      {:<14} {:>5} {:>14.3} {:>12.2} {:>10.3} {:>+10.3} {:>8.0}", label, d.dots, d.median_aspect, d.mean_radius, d.radius_cv, d.median_aspect - f.median_aspect, secs);
+        }
+        for (label, c, _) in &dot_rows[..dot_rows.len() - 1] {
+            println!("dot aspect {label}: curved − flat = {:+.3} (goal within ±0.05); radius cv curved/flat = {:.2}x", c.median_aspect - f.median_aspect, c.radius_cv / f.radius_cv);
+        }
+        serde_json::json!({
+            "steps": dot_steps, "resolution": dot_res, "style_scale": dot_scale,
+            "curved": dot_rows[..dot_rows.len() - 1].iter().map(|(l, d, _)| serde_json::json!({"mesh": l, "measure": d.json(), "aspect_minus_flat": d.median_aspect - f.median_aspect})).collect::<Vec<_>>(),
+            "flat": f.json(),
+        })
     } else {
         serde_json::Value::Null
     };

@@ -1,6 +1,8 @@
 //! The dot measure on textures painted without synthesis onto a flat isometric grid's texels:
 //! round dots of a known radius must measure aspect ≈ 1 and that radius with no spread;
-//! ellipses of axes 2:1 must measure aspect ≈ 2; two radii must show the spread.
+//! ellipses of axes 2:1 must measure aspect ≈ 2; two radii must show the spread. And the path
+//! the benchmark and `inspect --dots` take (a tables file and a written texture read by
+//! `dots::of_texture`), on the flat grid and on a curved mesh with seams.
 
 mod synth_util;
 
@@ -8,6 +10,21 @@ use surftex::measure::dots;
 use surftex::precompute::{self, Params, TangentRule};
 
 const RES: u32 = 96;
+
+/// The dot measure of per-texel `colours` the way `make bench-seams` and `inspect --dots` take
+/// it: the texels written as a tables file, the colours as synth's written texture (used
+/// texels at their pixels, the rest dilated), read back by `dots::of_texture`.
+fn through_file(c: &precompute::Computed, res: u32, colours: &[f32]) -> dots::DotMeasure {
+    let dir = tempfile::tempdir().unwrap();
+    let params = Params { width: res, height: res, levels: 1, tangents: TangentRule::Paper };
+    let dest = dir.path().join("t.stp");
+    precompute::file::write(&dest, "k", "u", &params, c).unwrap();
+    let pre = precompute::Precompute::open(&dest).unwrap();
+    let img = surftex::synth::image_io::dilated_texture(&pre.tables(), colours);
+    let mask = dots::mask(&pre, &img).unwrap();
+    assert_eq!((mask.width, mask.height), (res as usize, res as usize));
+    dots::of_texture(&pre, &img).unwrap()
+}
 
 /// Dark ellipses (semi-axes a·r, r/a in texels) on a light ground, on a lattice of pitch 24
 /// texels; `radius(k)` per dot.
@@ -45,9 +62,35 @@ fn dots_of_known_shape_and_size() {
     eprintln!("2:1 ellipses: {long:?}");
     assert!((long.median_aspect - 2.0).abs() < 0.1, "{long:?}");
 
+    // The exemplar's dots are a dark rim around a light centre: a ring must measure as the
+    // disc it bounds (its hole filled), not as one dot of another shape or none.
+    let rings: Vec<f32> = paint(&c, 1.0, |_| 6.0)
+        .chunks_exact(3)
+        .zip(paint(&c, 1.0, |_| 3.0).chunks_exact(3))
+        .flat_map(|(outer, inner)| if inner[0] < 0.5 { [0.95f32; 3] } else { [outer[0]; 3] })
+        .collect();
+    let ring = m(&rings);
+    eprintln!("rings 3..6: {ring:?}");
+    assert_eq!(ring.dots, 16);
+    assert!((ring.median_aspect - 1.0).abs() < 0.03 && (ring.mean_radius - 6.0).abs() < 0.3, "{ring:?}");
+
     let mixed = m(&paint(&c, 1.0, |k| if k % 2 == 0 { 4.0 } else { 8.0 }));
     eprintln!("radii 4 and 8: {mixed:?}");
     assert!((mixed.radius_cv - 1.0 / 3.0).abs() < 0.05, "{mixed:?}");
+}
+
+/// The flat grid through the file path: every texel is inside the unit square, so none is a
+/// continued border texel and every one must count (the benchmark's baseline found no dot at
+/// all when `of_texture` counted only the continued ones).
+#[test]
+fn round_dots_on_the_flat_grid_through_the_written_texture() {
+    let mesh = precompute::shapes::grid(8, 1.0);
+    let c = precompute::compute(&mesh, &Params { width: RES, height: RES, levels: 1, tangents: TangentRule::Paper }).unwrap();
+    let d = through_file(&c, RES, &paint(&c, 1.0, |_| 6.0));
+    eprintln!("through the file: {d:?}");
+    assert_eq!(d.dots, 16, "{d:?}");
+    assert!((d.median_aspect - 1.0).abs() < 0.03, "{d:?}");
+    assert!((d.mean_radius - 6.0).abs() < 0.3, "{d:?}");
 }
 
 /// Round dots painted through the texel positions of a closed curved mesh with many charts
@@ -73,14 +116,9 @@ fn round_dots_on_a_curved_mesh_with_seams() {
     }
     let colours: Vec<f32> = c.texel_position.iter().flat_map(|p| if centres.iter().any(|q| q.distance(*p) <= r) { [0.1f32; 3] } else { [0.9f32; 3] }).collect();
     let g = &c.graphs[0];
-    let dir = tempfile::tempdir().unwrap();
-    let params = Params { width: res, height: res, levels: 1, tangents: TangentRule::Paper };
-    let dest = dir.path().join("t.stp");
-    precompute::file::write(&dest, "k", "u", &params, &c).unwrap();
-    let counted: Vec<bool> = surftex::synth::ties::continued(&precompute::Precompute::open(&dest).unwrap()).unwrap().iter().map(|&c| !c).collect();
     let all = dots::measure(&c.texel_position, &g.offsets, &g.neighbours, &colours, s);
     eprintln!("every texel counted: {all:?}");
-    let d = dots::measure_counting(&c.texel_position, &g.offsets, &g.neighbours, &colours, s, &counted);
+    let d = through_file(&c, res, &colours);
     eprintln!("{} centres: {d:?}", centres.len());
 
     assert!(centres.len() >= 40);

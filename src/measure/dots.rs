@@ -4,8 +4,9 @@
 //!
 //! 1. Each texel's luminance (Rec. 709 weights of its RGB) is thresholded by Otsu's rule over a
 //!    256-bin histogram; the dots are the smaller of the two classes.
-//! 2. Dots are the connected components of dot texels in the texel graph with at least
-//!    [`MIN_TEXELS`] texels (smaller specks are noise, not dots).
+//! 2. Dots are the connected components of dot texels in the texel graph, their holes filled
+//!    (a ground component touching one dot alone and smaller than it: a light centre), with at
+//!    least [`MIN_TEXELS`] counted texels (smaller specks are noise, not dots).
 //! 3. Per dot, the covariance of its texels flattened onto its tangent plane
 //!    ([`flattened_covariance`]), leaving out continued border texels (they stand for points
 //!    the chart across the seam also covers; [`measure_counting`]); with eigenvalues λ1 ≥ λ2
@@ -147,40 +148,88 @@ pub fn measure(positions: &[DVec3], offsets: &[u32], neighbours: &[u32], colours
     measure_counting(positions, offsets, neighbours, colours, s, &vec![true; positions.len()])
 }
 
-/// [`measure`] where only the texels with `counted` set enter a dot's shape (all of them join
-/// dots): the continued border texels ([`crate::synth::ties::continued`]) stand for points the
-/// chart across the seam also covers, and counted twice they weigh a strip along every seam
-/// through a dot double, stretching it along the seam (round dots painted on spot's texels at
-/// 128²: median aspect 1.10 with them, see docs/measures.md).
-pub fn measure_counting(positions: &[DVec3], offsets: &[u32], neighbours: &[u32], colours: &[f32], s: f64, counted: &[bool]) -> DotMeasure {
-    let n = positions.len();
-    let lum: Vec<f64> = (0..n)
-        .map(|t| 0.2126 * colours[3 * t] as f64 + 0.7152 * colours[3 * t + 1] as f64 + 0.0722 * colours[3 * t + 2] as f64)
-        .collect();
-    let threshold = otsu(&lum);
-    let dark_count = lum.iter().filter(|&&l| l < threshold).count();
-    let dark_dots = dark_count * 2 <= n;
-    let is_dot = |t: usize| (lum[t] < threshold) == dark_dots;
-    let mut seen = vec![false; n];
-    let (mut aspects, mut radii) = (Vec::new(), Vec::new());
+/// The dot texels of per-texel colours and their connected components: what the measure
+/// sees before it measures anything (also drawn by [`mask`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Segmentation {
+    /// Otsu's luminance threshold, and whether the dots are the dark class.
+    pub threshold: f64,
+    pub dark_dots: bool,
+    /// Per texel: in the dot class by the threshold.
+    pub dot_class: Vec<bool>,
+    /// Every dot (specks included): a connected component of dot-class texels in the texel
+    /// graph with its holes filled (the texels of every ground component that touches this
+    /// dot alone and is smaller than it).
+    pub components: Vec<Vec<usize>>,
+}
+
+/// Connected components of the texels with `class` set, in the CSR graph; `label[t]` is the
+/// component of t (`u32::MAX` outside the class).
+fn components(offsets: &[u32], neighbours: &[u32], class: &[bool]) -> (Vec<Vec<usize>>, Vec<u32>) {
+    let n = class.len();
+    let mut label = vec![u32::MAX; n];
+    let mut out = Vec::new();
     let mut stack = Vec::new();
     for start in 0..n {
-        if seen[start] || !is_dot(start) {
+        if label[start] != u32::MAX || !class[start] {
             continue;
         }
-        seen[start] = true;
+        let id = out.len() as u32;
+        label[start] = id;
         stack.push(start);
         let mut members = Vec::new();
         while let Some(t) = stack.pop() {
             members.push(t);
             for &j in &neighbours[offsets[t] as usize..offsets[t + 1] as usize] {
                 let j = j as usize;
-                if !seen[j] && is_dot(j) {
-                    seen[j] = true;
+                if label[j] == u32::MAX && class[j] {
+                    label[j] = id;
                     stack.push(j);
                 }
             }
         }
+        out.push(members);
+    }
+    (out, label)
+}
+
+/// Threshold the luminance (Rec. 709 weights of `colours`, `texels × 3`) by Otsu's rule, take
+/// the smaller class as the dots, find its connected components in the CSR graph and fill
+/// their holes. Holes matter because the exemplar's dots are a dark rim around a lighter
+/// centre: where the centre comes out lighter than the threshold the dot is a ring, and a
+/// ring broken by a seam or a stray texel would measure as an arc.
+pub fn segment(offsets: &[u32], neighbours: &[u32], colours: &[f32]) -> Segmentation {
+    let n = offsets.len() - 1;
+    let lum: Vec<f64> = (0..n)
+        .map(|t| 0.2126 * colours[3 * t] as f64 + 0.7152 * colours[3 * t + 1] as f64 + 0.0722 * colours[3 * t + 2] as f64)
+        .collect();
+    let threshold = otsu(&lum);
+    let dark_count = lum.iter().filter(|&&l| l < threshold).count();
+    let dark_dots = dark_count * 2 <= n;
+    let dot_class: Vec<bool> = lum.iter().map(|&l| (l < threshold) == dark_dots).collect();
+    let (mut dots, dot_label) = components(offsets, neighbours, &dot_class);
+    let ground_class: Vec<bool> = dot_class.iter().map(|&d| !d).collect();
+    let (grounds, _) = components(offsets, neighbours, &ground_class);
+    for g in grounds {
+        let mut touches = g.iter().flat_map(|&t| &neighbours[offsets[t] as usize..offsets[t + 1] as usize]).map(|&j| dot_label[j as usize]).filter(|&l| l != u32::MAX);
+        let Some(first) = touches.next() else { continue };
+        if touches.all(|l| l == first) && g.len() < dots[first as usize].len() {
+            dots[first as usize].extend(g);
+        }
+    }
+    Segmentation { threshold, dark_dots, dot_class, components: dots }
+}
+
+/// [`measure`] where only the texels with `counted` set enter a dot's shape (all of them join
+/// dots): the continued border texels ([`crate::synth::ties::continued`]) stand for points the
+/// chart across the seam also covers, and counted twice they weigh a strip along every seam
+/// through a dot double, stretching it along the seam (round dots painted on spot's texels at
+/// 128²: median aspect 1.10 with them, see docs/measures.md). So `counted` is the *negation*
+/// of `continued`.
+pub fn measure_counting(positions: &[DVec3], offsets: &[u32], neighbours: &[u32], colours: &[f32], s: f64, counted: &[bool]) -> DotMeasure {
+    let seg = segment(offsets, neighbours, colours);
+    let (mut aspects, mut radii) = (Vec::new(), Vec::new());
+    for mut members in seg.components {
         members.retain(|&t| counted[t]);
         if members.len() < MIN_TEXELS {
             continue;
@@ -194,29 +243,81 @@ pub fn measure_counting(positions: &[DVec3], offsets: &[u32], neighbours: &[u32]
     let k = radii.len() as f64;
     let mean_radius = radii.iter().sum::<f64>() / k;
     let sd = (radii.iter().map(|r| (r - mean_radius).powi(2)).sum::<f64>() / k).sqrt();
-    DotMeasure { dots: radii.len(), median_aspect, mean_radius, radius_cv: sd / mean_radius, threshold, dark_dots }
+    DotMeasure { dots: radii.len(), median_aspect, mean_radius, radius_cv: sd / mean_radius, threshold: seg.threshold, dark_dots: seg.dark_dots }
 }
 
-/// The dot measure of a texture (`img`, the W×H written texture) on a precompute file's texels.
+/// A precompute file's texels with a texture's colours at their pixels: what [`of_texture`]
+/// and [`mask`] read.
+struct OnTexels {
+    positions: Vec<DVec3>,
+    offsets: Vec<u32>,
+    neighbours: Vec<u32>,
+    colours: Vec<f32>,
+    s: f64,
+    /// Not a continued border texel ([`crate::synth::ties::continued`]).
+    counted: Vec<bool>,
+}
+
+impl OnTexels {
+    fn read(pre: &crate::precompute::Precompute, img: &crate::synth::image_io::Rgb) -> crate::error::Result<OnTexels> {
+        use crate::error::Error;
+        let t = pre.tables();
+        if img.width != t.width as usize || img.height != t.height as usize {
+            return Err(Error::input(pre.path(), format!("tables are {}x{}, the texture {}x{}", t.width, t.height, img.width, img.height)));
+        }
+        let positions: Vec<DVec3> = pre.get::<f64>("texel_position")?.chunks_exact(3).map(|c| DVec3::new(c[0], c[1], c[2])).collect();
+        let (off, nb) = (pre.get::<u32>("level0_graph_offsets")?, pre.get::<u32>("level0_graph_neighbours")?);
+        let s = pre.get::<f64>("texel_size")?.first().copied().unwrap_or(1.0);
+        let colours: Vec<f32> = t
+            .texel_pixel
+            .iter()
+            .flat_map(|p| {
+                let i = (p[1] as usize * img.width + p[0] as usize) * 3;
+                [img.data[i], img.data[i + 1], img.data[i + 2]]
+            })
+            .collect();
+        if positions.len() != t.texel_pixel.len() || off.len() != positions.len() + 1 || nb.iter().any(|&j| j as usize >= positions.len()) {
+            return Err(Error::input(pre.path(), "texel sections are inconsistent"));
+        }
+        let counted = crate::synth::ties::continued(pre)?.into_iter().map(|c| !c).collect();
+        Ok(OnTexels { positions, offsets: off.to_vec(), neighbours: nb.to_vec(), colours, s, counted })
+    }
+}
+
+/// The dot measure of a texture (`img`, the W×H written texture) on a precompute file's texels,
+/// continued border texels left out of the dots' shapes.
 pub fn of_texture(pre: &crate::precompute::Precompute, img: &crate::synth::image_io::Rgb) -> crate::error::Result<DotMeasure> {
-    use crate::error::Error;
+    let o = OnTexels::read(pre, img)?;
+    Ok(measure_counting(&o.positions, &o.offsets, &o.neighbours, &o.colours, o.s, &o.counted))
+}
+
+/// What the measure saw, as a W×H image to look at: dot texels black (continued border texels
+/// of a dot dark blue, filled holes dark green), specks (components under [`MIN_TEXELS`]
+/// counted texels) red, the ground white, pixels that are no texel mid grey.
+pub fn mask(pre: &crate::precompute::Precompute, img: &crate::synth::image_io::Rgb) -> crate::error::Result<crate::synth::image_io::Rgb> {
+    let o = OnTexels::read(pre, img)?;
+    let seg = segment(&o.offsets, &o.neighbours, &o.colours);
+    let mut colour = vec![[1.0f32; 3]; o.positions.len()];
+    for c in &seg.components {
+        let speck = c.iter().filter(|&&t| o.counted[t]).count() < MIN_TEXELS;
+        for &t in c {
+            colour[t] = if speck {
+                [0.9, 0.1, 0.1]
+            } else if !o.counted[t] {
+                [0.1, 0.1, 0.6]
+            } else if !seg.dot_class[t] {
+                [0.1, 0.45, 0.1]
+            } else {
+                [0.0; 3]
+            };
+        }
+    }
     let t = pre.tables();
-    if img.width != t.width as usize || img.height != t.height as usize {
-        return Err(Error::input(pre.path(), format!("tables are {}x{}, the texture {}x{}", t.width, t.height, img.width, img.height)));
+    let (w, h) = (t.width as usize, t.height as usize);
+    let mut data = vec![0.5f32; w * h * 3];
+    for (k, p) in t.texel_pixel.iter().enumerate() {
+        let i = (p[1] as usize * w + p[0] as usize) * 3;
+        data[i..i + 3].copy_from_slice(&colour[k]);
     }
-    let pos: Vec<DVec3> = pre.get::<f64>("texel_position")?.chunks_exact(3).map(|c| DVec3::new(c[0], c[1], c[2])).collect();
-    let (off, nb) = (pre.get::<u32>("level0_graph_offsets")?, pre.get::<u32>("level0_graph_neighbours")?);
-    let s = pre.get::<f64>("texel_size")?.first().copied().unwrap_or(1.0);
-    let colours: Vec<f32> = t
-        .texel_pixel
-        .iter()
-        .flat_map(|p| {
-            let i = (p[1] as usize * img.width + p[0] as usize) * 3;
-            [img.data[i], img.data[i + 1], img.data[i + 2]]
-        })
-        .collect();
-    if pos.len() != t.texel_pixel.len() || off.len() != pos.len() + 1 || nb.iter().any(|&j| j as usize >= pos.len()) {
-        return Err(Error::input(pre.path(), "texel sections are inconsistent"));
-    }
-    Ok(measure_counting(&pos, off, nb, &colours, s, &crate::synth::ties::continued(pre)?))
+    Ok(crate::synth::image_io::Rgb { width: w, height: h, data })
 }
