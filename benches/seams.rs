@@ -179,9 +179,11 @@ fn main() {
     }
     let dots_json = if let Some((_, f, _)) = dot_rows.last().filter(|_| dot_rows.len() >= 2) {
         let f = *f;
-        println!("dots ({dot_steps} steps, {dot_res}², style scale {dot_scale}): {:<14} {:>5} {:>14} {:>12} {:>10} {:>10} {:>8}", "mesh", "dots", "median aspect", "mean radius", "radius cv", "− flat", "synth s");
+        println!("dots ({dot_steps} steps, {dot_res}², style scale {dot_scale}):");
+        println!("      {:<14} {:>5} {:>14} {:>15} {:>12} {:>10} {:>10} {:>8}", "mesh", "dots", "median aspect", "95% CI", "mean radius", "radius cv", "− flat", "synth s");
         for (label, d, secs) in &dot_rows {
-            println!("      {:<14} {:>5} {:>14.3} {:>12.2} {:>10.3} {:>+10.3} {:>8.0}", label, d.dots, d.median_aspect, d.mean_radius, d.radius_cv, d.median_aspect - f.median_aspect, secs);
+            let ci = format!("{:.2}..{:.2}", d.aspect_ci[0], d.aspect_ci[1]);
+            println!("      {:<14} {:>5} {:>14.3} {:>15} {:>12.2} {:>10.3} {:>+10.3} {:>8.0}", label, d.dots, d.median_aspect, ci, d.mean_radius, d.radius_cv, d.median_aspect - f.median_aspect, secs);
         }
         for (label, c, _) in &dot_rows[..dot_rows.len() - 1] {
             println!("dot aspect {label}: curved − flat = {:+.3} (goal within ±0.05); radius cv curved/flat = {:.2}x", c.median_aspect - f.median_aspect, c.radius_cv / f.radius_cv);

@@ -57,6 +57,9 @@ fn dots_of_known_shape_and_size() {
     assert!((round.median_aspect - 1.0).abs() < 0.03, "{round:?}");
     assert!((round.mean_radius - 6.0).abs() < 0.3, "{round:?}");
     assert!(round.radius_cv < 0.02, "{round:?}");
+    // 16 dots: the median's interval is the order statistics 4 and 13, here all ≈ 1.
+    assert!(round.aspect_ci[0] <= round.median_aspect && round.median_aspect <= round.aspect_ci[1], "{round:?}");
+    assert!((round.aspect_ci[0] - 1.0).abs() < 0.03 && (round.aspect_ci[1] - 1.0).abs() < 0.03, "{round:?}");
 
     let long = m(&paint(&c, 2f64.sqrt(), |_| 5.0));
     eprintln!("2:1 ellipses: {long:?}");
@@ -73,6 +76,11 @@ fn dots_of_known_shape_and_size() {
     eprintln!("rings 3..6: {ring:?}");
     assert_eq!(ring.dots, 16);
     assert!((ring.median_aspect - 1.0).abs() < 0.03 && (ring.mean_radius - 6.0).abs() < 0.3, "{ring:?}");
+
+    // Two shapes, 8 each: the interval spans both (ranks 4 and 13 of 16).
+    let two = m(&paint(&c, 1.0, |_| 5.0).chunks_exact(3).zip(paint(&c, 2f64.sqrt(), |_| 5.0).chunks_exact(3)).zip(&c.texel_position).flat_map(|((round, long), p)| if (p.x / c.texel_size[0] / 24.0).floor() as i64 % 2 == 0 { [round[0]; 3] } else { [long[0]; 3] }).collect::<Vec<f32>>());
+    eprintln!("half round, half 2:1: {two:?}");
+    assert!(two.aspect_ci[0] < 1.1 && two.aspect_ci[1] > 1.9, "{two:?}");
 
     let mixed = m(&paint(&c, 1.0, |k| if k % 2 == 0 { 4.0 } else { 8.0 }));
     eprintln!("radii 4 and 8: {mixed:?}");
