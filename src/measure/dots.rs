@@ -2,8 +2,9 @@
 //! surface*, through the texel positions and the level-0 texel graph (which joins texels across
 //! UV seams, so a dot cut by a seam is one dot).
 //!
-//! 1. Each texel's luminance (Rec. 709 weights of its RGB) is thresholded by Otsu's rule over a
-//!    256-bin histogram; the dots are the smaller of the two classes.
+//! 1. The ground colour is the per-channel median of the texels' colours (the ground covers
+//!    most of a dot texture); each texel's RGB distance from it is thresholded by Otsu's rule
+//!    over a 256-bin histogram; the dots are the texels far from the ground.
 //! 2. Dots are the connected components of dot texels in the texel graph, their holes filled
 //!    (a ground component touching one dot alone and smaller than it: a light centre), with at
 //!    least [`MIN_TEXELS`] counted texels (smaller specks are noise, not dots).
@@ -25,11 +26,16 @@ pub const MIN_TEXELS: usize = 6;
 pub struct DotMeasure {
     pub dots: usize,
     pub median_aspect: f64,
+    /// A distribution-free 95 % confidence interval of the median aspect (the order statistics
+    /// at ranks n/2 ∓ 0.98·√n): with a few dozen dots it is wide, and a difference between two
+    /// meshes inside it is not shown by the figure.
+    pub aspect_ci: [f64; 2],
     /// Mean radius in texel sizes.
     pub mean_radius: f64,
     /// Standard deviation of the radii / their mean.
     pub radius_cv: f64,
-    /// The luminance threshold, and whether the dots are the dark class.
+    /// The threshold on the RGB distance from the ground colour, and whether the dots are on
+    /// average darker than the ground (Rec. 709 luminance).
     pub threshold: f64,
     pub dark_dots: bool,
 }
@@ -40,6 +46,7 @@ impl DotMeasure {
         serde_json::json!({
             "dots": self.dots,
             "median_aspect": num(self.median_aspect),
+            "median_aspect_ci95": [num(self.aspect_ci[0]), num(self.aspect_ci[1])],
             "mean_radius_texels": num(self.mean_radius),
             "radius_cv": num(self.radius_cv),
             "threshold": self.threshold,
@@ -73,6 +80,17 @@ pub fn otsu(values: &[f64]) -> f64 {
         }
     }
     (at as f64 + 0.5) / 255.0
+}
+
+/// The distribution-free 95 % confidence interval of the median of sorted values: the order
+/// statistics at 1-based ranks n/2 − 0.98√n and n/2 + 1 + 0.98√n, rounded (the normal
+/// approximation of the binomial(n, ½) count below the median; n = 15 gives ranks 4 and 12), NaN where n is too small for either.
+fn median_interval(sorted: &[f64]) -> [f64; 2] {
+    let n = sorted.len() as f64;
+    let half = 0.98 * n.sqrt();
+    let (lo, hi) = ((n / 2.0 - half).round(), (n / 2.0 + 1.0 + half).round());
+    let at = |rank: f64| if rank >= 1.0 && rank <= n { sorted[rank as usize - 1] } else { f64::NAN };
+    [at(lo), at(hi)]
 }
 
 /// Covariance of a point set.
@@ -152,7 +170,8 @@ pub fn measure(positions: &[DVec3], offsets: &[u32], neighbours: &[u32], colours
 /// sees before it measures anything (also drawn by [`mask`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Segmentation {
-    /// Otsu's luminance threshold, and whether the dots are the dark class.
+    /// Otsu's threshold on the RGB distance from the ground colour, and whether the dot class
+    /// is on average darker than the ground.
     pub threshold: f64,
     pub dark_dots: bool,
     /// Per texel: in the dot class by the threshold.
@@ -193,20 +212,33 @@ fn components(offsets: &[u32], neighbours: &[u32], class: &[bool]) -> (Vec<Vec<u
     (out, label)
 }
 
-/// Threshold the luminance (Rec. 709 weights of `colours`, `texels × 3`) by Otsu's rule, take
-/// the smaller class as the dots, find its connected components in the CSR graph and fill
-/// their holes. Holes matter because the exemplar's dots are a dark rim around a lighter
-/// centre: where the centre comes out lighter than the threshold the dot is a ring, and a
-/// ring broken by a seam or a stray texel would measure as an arc.
+/// Find the ground colour (the per-channel median of `colours`, `texels × 3`), threshold each
+/// texel's RGB distance from it by Otsu's rule, find the connected components of the far class
+/// in the CSR graph and fill their holes. Distance from the ground rather than luminance,
+/// because the exemplar's dots are a dark purple rim around a light orange or green centre:
+/// by luminance the centre falls on the ground's side and the dot becomes a ring, and a ring
+/// that the synthesis opened on one side measures as an arc. The holes are filled for the
+/// centres that come out close to the ground colour all the same.
 pub fn segment(offsets: &[u32], neighbours: &[u32], colours: &[f32]) -> Segmentation {
     let n = offsets.len() - 1;
-    let lum: Vec<f64> = (0..n)
-        .map(|t| 0.2126 * colours[3 * t] as f64 + 0.7152 * colours[3 * t + 1] as f64 + 0.0722 * colours[3 * t + 2] as f64)
+    let median = |c: usize| {
+        let mut v: Vec<f32> = (0..n).map(|t| colours[3 * t + c]).collect();
+        v.sort_by(f32::total_cmp);
+        v.get(n / 2).copied().unwrap_or(0.0) as f64
+    };
+    let ground = [median(0), median(1), median(2)];
+    // Scaled by 1/√3 into [0, 1], the range `otsu` bins.
+    let far: Vec<f64> = (0..n)
+        .map(|t| ((0..3).map(|c| (colours[3 * t + c] as f64 - ground[c]).powi(2)).sum::<f64>() / 3.0).sqrt())
         .collect();
-    let threshold = otsu(&lum);
-    let dark_count = lum.iter().filter(|&&l| l < threshold).count();
-    let dark_dots = dark_count * 2 <= n;
-    let dot_class: Vec<bool> = lum.iter().map(|&l| (l < threshold) == dark_dots).collect();
+    let threshold = otsu(&far);
+    let dot_class: Vec<bool> = far.iter().map(|&d| d > threshold).collect();
+    let lum = |t: usize| 0.2126 * colours[3 * t] as f64 + 0.7152 * colours[3 * t + 1] as f64 + 0.0722 * colours[3 * t + 2] as f64;
+    let mean_lum = |dot: bool| {
+        let (sum, k) = (0..n).filter(|&t| dot_class[t] == dot).fold((0.0, 0usize), |(s, k), t| (s + lum(t), k + 1));
+        sum / k.max(1) as f64
+    };
+    let dark_dots = mean_lum(true) < mean_lum(false);
     let (mut dots, dot_label) = components(offsets, neighbours, &dot_class);
     let ground_class: Vec<bool> = dot_class.iter().map(|&d| !d).collect();
     let (grounds, _) = components(offsets, neighbours, &ground_class);
@@ -240,10 +272,11 @@ pub fn measure_counting(positions: &[DVec3], offsets: &[u32], neighbours: &[u32]
     }
     aspects.sort_by(f64::total_cmp);
     let median_aspect = if aspects.is_empty() { f64::NAN } else { aspects[aspects.len() / 2] };
+    let aspect_ci = median_interval(&aspects);
     let k = radii.len() as f64;
     let mean_radius = radii.iter().sum::<f64>() / k;
     let sd = (radii.iter().map(|r| (r - mean_radius).powi(2)).sum::<f64>() / k).sqrt();
-    DotMeasure { dots: radii.len(), median_aspect, mean_radius, radius_cv: sd / mean_radius, threshold: seg.threshold, dark_dots: seg.dark_dots }
+    DotMeasure { dots: radii.len(), median_aspect, aspect_ci, mean_radius, radius_cv: sd / mean_radius, threshold: seg.threshold, dark_dots: seg.dark_dots }
 }
 
 /// A precompute file's texels with a texture's colours at their pixels: what [`of_texture`]
