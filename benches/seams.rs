@@ -8,10 +8,13 @@
 //!    the scale synthesis reproduces). Level 0 and mip level 1.
 //! 2. **Dot measure** (`surftex::measure::dots`) of the dots exemplar synthesized on closed
 //!    curved meshes (`DOTS_MESHES`, default spot,cheburashka) and on a flat isometric grid (a
-//!    unit square, UV = xy) through the same chain, at `DOTS_RES`² (default `SEAMS_RES`),
-//!    style scale `DOTS_STYLE_SCALE` (default 1), `DOTS_STEPS` steps: median aspect ratio and
+//!    unit square, UV = xy) through the same chain, at `DOTS_RES`² (default 128),
+//!    style scale `DOTS_STYLE_SCALE` (default 0.5), `DOTS_STEPS` steps (default 500): median aspect ratio and
 //!    radius spread, each mesh's aspect minus the flat grid's. `DOTS_KEEP=DIR` keeps each
-//!    texture and the measure's mask (`dots::mask`) there.
+//!    texture and the measure's mask (`dots::mask`) there. Why these defaults: at 256², style
+//!    scale 1 (dots 34 texels across) and 150 steps the textures held worms, not dots; at 128²,
+//!    scale 0.5, 500 steps mostly round dots (docs/measures.md), about 20 minutes for the three
+//!    meshes on the shared 2-core machine.
 //! 3. **Precompute time** on bunny at `PRECOMPUTE_RES`² (default 1024, 6 levels): the old rule
 //!    and the new one, alternating, best of `PRECOMPUTE_REPS` (default 3) each, wall and CPU
 //!    seconds (CPU time is the steadier figure on a shared machine), as ratios.
@@ -20,7 +23,7 @@
 //!
 //! Environment: `SEAMS_MESHES` (comma-separated names under assets/meshes, default
 //! spot,stanford-bunny,fandisk,rocker-arm), `SEAMS_STYLE` (default pebbles.jpg),
-//! `SEAMS_STEPS` (default 100), `DOTS_STEPS` (default 150), `ASSETS`, `CACHE`, `WEIGHTS`.
+//! `SEAMS_STEPS` (default 100), `ASSETS`, `CACHE`, `WEIGHTS`.
 //! Unwraps come from (and go to) the cache; everything else is computed in a temp dir.
 
 use std::path::{Path, PathBuf};
@@ -105,13 +108,13 @@ fn main() {
     let weights = PathBuf::from(env("WEIGHTS", &cache.join("weights/vgg16-imagenet.safetensors").to_string_lossy()));
     let res: u32 = env("SEAMS_RES", "256").parse().unwrap();
     let steps: usize = env("SEAMS_STEPS", "100").parse().unwrap();
-    let dot_steps: usize = env("DOTS_STEPS", "150").parse().unwrap();
+    let dot_steps: usize = env("DOTS_STEPS", "500").parse().unwrap();
     let pre_res: u32 = env("PRECOMPUTE_RES", "1024").parse().unwrap();
     let pre_reps: usize = env("PRECOMPUTE_REPS", "3").parse().unwrap();
     let style = assets.join("styles").join(env("SEAMS_STYLE", "pebbles.jpg"));
     let dots_style = assets.join("styles/dots.png");
-    let dot_res: u32 = env("DOTS_RES", &res.to_string()).parse().unwrap();
-    let dot_scale: f64 = env("DOTS_STYLE_SCALE", "1").parse().unwrap();
+    let dot_res: u32 = env("DOTS_RES", "128").parse().unwrap();
+    let dot_scale: f64 = env("DOTS_STYLE_SCALE", "0.5").parse().unwrap();
     let dots_keep = std::env::var_os("DOTS_KEEP").map(PathBuf::from);
     let parts = env("SEAMS_PARTS", "seams,dots,precompute");
     let meshes = if parts.contains("seams") { env("SEAMS_MESHES", "spot,stanford-bunny,fandisk,rocker-arm") } else { String::new() };
