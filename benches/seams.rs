@@ -13,7 +13,7 @@
 //!    radius spread, each mesh's aspect minus the flat grid's. `DOTS_KEEP=DIR` keeps each
 //!    texture and the measure's mask (`dots::mask`) there. Why these defaults: at 256², style
 //!    scale 1 (dots 34 texels across) and 150 steps the textures held worms, not dots; at 128²,
-//!    scale 0.5, 500 steps mostly round dots (docs/measures.md), about 20 minutes for the three
+//!    scale 0.5, 500 steps mostly round dots (docs/measures.md), 12 minutes for the three
 //!    meshes on the shared 2-core machine.
 //! 3. **Precompute time** on bunny at `PRECOMPUTE_RES`² (default 1024, 6 levels): the old rule
 //!    and the new one, alternating, best of `PRECOMPUTE_REPS` (default 3) each, wall and CPU
