@@ -2,10 +2,12 @@
 //! surface*, through the texel positions and the level-0 texel graph (which joins texels across
 //! UV seams, so a dot cut by a seam is one dot).
 //!
-//! 1. Each texel's luminance (Rec. 709 weights of its RGB) is thresholded by Otsu's rule over a
-//!    256-bin histogram; the dots are the smaller of the two classes.
-//! 2. Dots are the connected components of dot texels in the texel graph with at least
-//!    [`MIN_TEXELS`] texels (smaller specks are noise, not dots).
+//! 1. The ground colour is the per-channel median of the texels' colours (the ground covers
+//!    most of a dot texture); each texel's RGB distance from it is thresholded by Otsu's rule
+//!    over a 256-bin histogram; the dots are the texels far from the ground.
+//! 2. Dots are the connected components of dot texels in the texel graph, their holes filled
+//!    (a ground component touching one dot alone and smaller than it: a light centre), with at
+//!    least [`MIN_TEXELS`] counted texels (smaller specks are noise, not dots).
 //! 3. Per dot, the covariance of its texels flattened onto its tangent plane
 //!    ([`flattened_covariance`]), leaving out continued border texels (they stand for points
 //!    the chart across the seam also covers; [`measure_counting`]); with eigenvalues λ1 ≥ λ2
@@ -24,11 +26,16 @@ pub const MIN_TEXELS: usize = 6;
 pub struct DotMeasure {
     pub dots: usize,
     pub median_aspect: f64,
+    /// A distribution-free 95 % confidence interval of the median aspect (the order statistics
+    /// at ranks n/2 ∓ 0.98·√n): with a few dozen dots it is wide, and a difference between two
+    /// meshes inside it is not shown by the figure.
+    pub aspect_ci: [f64; 2],
     /// Mean radius in texel sizes.
     pub mean_radius: f64,
     /// Standard deviation of the radii / their mean.
     pub radius_cv: f64,
-    /// The luminance threshold, and whether the dots are the dark class.
+    /// The threshold on the RGB distance from the ground colour, and whether the dots are on
+    /// average darker than the ground (Rec. 709 luminance).
     pub threshold: f64,
     pub dark_dots: bool,
 }
@@ -39,6 +46,7 @@ impl DotMeasure {
         serde_json::json!({
             "dots": self.dots,
             "median_aspect": num(self.median_aspect),
+            "median_aspect_ci95": [num(self.aspect_ci[0]), num(self.aspect_ci[1])],
             "mean_radius_texels": num(self.mean_radius),
             "radius_cv": num(self.radius_cv),
             "threshold": self.threshold,
@@ -72,6 +80,17 @@ pub fn otsu(values: &[f64]) -> f64 {
         }
     }
     (at as f64 + 0.5) / 255.0
+}
+
+/// The distribution-free 95 % confidence interval of the median of sorted values: the order
+/// statistics at 1-based ranks n/2 − 0.98√n and n/2 + 1 + 0.98√n, rounded (the normal
+/// approximation of the binomial(n, ½) count below the median; n = 15 gives ranks 4 and 12), NaN where n is too small for either.
+fn median_interval(sorted: &[f64]) -> [f64; 2] {
+    let n = sorted.len() as f64;
+    let half = 0.98 * n.sqrt();
+    let (lo, hi) = ((n / 2.0 - half).round(), (n / 2.0 + 1.0 + half).round());
+    let at = |rank: f64| if rank >= 1.0 && rank <= n { sorted[rank as usize - 1] } else { f64::NAN };
+    [at(lo), at(hi)]
 }
 
 /// Covariance of a point set.
@@ -147,40 +166,102 @@ pub fn measure(positions: &[DVec3], offsets: &[u32], neighbours: &[u32], colours
     measure_counting(positions, offsets, neighbours, colours, s, &vec![true; positions.len()])
 }
 
-/// [`measure`] where only the texels with `counted` set enter a dot's shape (all of them join
-/// dots): the continued border texels ([`crate::synth::ties::continued`]) stand for points the
-/// chart across the seam also covers, and counted twice they weigh a strip along every seam
-/// through a dot double, stretching it along the seam (round dots painted on spot's texels at
-/// 128²: median aspect 1.10 with them, see docs/measures.md).
-pub fn measure_counting(positions: &[DVec3], offsets: &[u32], neighbours: &[u32], colours: &[f32], s: f64, counted: &[bool]) -> DotMeasure {
-    let n = positions.len();
-    let lum: Vec<f64> = (0..n)
-        .map(|t| 0.2126 * colours[3 * t] as f64 + 0.7152 * colours[3 * t + 1] as f64 + 0.0722 * colours[3 * t + 2] as f64)
-        .collect();
-    let threshold = otsu(&lum);
-    let dark_count = lum.iter().filter(|&&l| l < threshold).count();
-    let dark_dots = dark_count * 2 <= n;
-    let is_dot = |t: usize| (lum[t] < threshold) == dark_dots;
-    let mut seen = vec![false; n];
-    let (mut aspects, mut radii) = (Vec::new(), Vec::new());
+/// The dot texels of per-texel colours and their connected components: what the measure
+/// sees before it measures anything (also drawn by [`mask`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Segmentation {
+    /// Otsu's threshold on the RGB distance from the ground colour, and whether the dot class
+    /// is on average darker than the ground.
+    pub threshold: f64,
+    pub dark_dots: bool,
+    /// Per texel: in the dot class by the threshold.
+    pub dot_class: Vec<bool>,
+    /// Every dot (specks included): a connected component of dot-class texels in the texel
+    /// graph with its holes filled (the texels of every ground component that touches this
+    /// dot alone and is smaller than it).
+    pub components: Vec<Vec<usize>>,
+}
+
+/// Connected components of the texels with `class` set, in the CSR graph; `label[t]` is the
+/// component of t (`u32::MAX` outside the class).
+fn components(offsets: &[u32], neighbours: &[u32], class: &[bool]) -> (Vec<Vec<usize>>, Vec<u32>) {
+    let n = class.len();
+    let mut label = vec![u32::MAX; n];
+    let mut out = Vec::new();
     let mut stack = Vec::new();
     for start in 0..n {
-        if seen[start] || !is_dot(start) {
+        if label[start] != u32::MAX || !class[start] {
             continue;
         }
-        seen[start] = true;
+        let id = out.len() as u32;
+        label[start] = id;
         stack.push(start);
         let mut members = Vec::new();
         while let Some(t) = stack.pop() {
             members.push(t);
             for &j in &neighbours[offsets[t] as usize..offsets[t + 1] as usize] {
                 let j = j as usize;
-                if !seen[j] && is_dot(j) {
-                    seen[j] = true;
+                if label[j] == u32::MAX && class[j] {
+                    label[j] = id;
                     stack.push(j);
                 }
             }
         }
+        out.push(members);
+    }
+    (out, label)
+}
+
+/// Find the ground colour (the per-channel median of `colours`, `texels × 3`), threshold each
+/// texel's RGB distance from it by Otsu's rule, find the connected components of the far class
+/// in the CSR graph and fill their holes. Distance from the ground rather than luminance,
+/// because the exemplar's dots are a dark purple rim around a light orange or green centre:
+/// by luminance the centre falls on the ground's side and the dot becomes a ring, and a ring
+/// that the synthesis opened on one side measures as an arc. The holes are filled for the
+/// centres that come out close to the ground colour all the same.
+pub fn segment(offsets: &[u32], neighbours: &[u32], colours: &[f32]) -> Segmentation {
+    let n = offsets.len() - 1;
+    let median = |c: usize| {
+        let mut v: Vec<f32> = (0..n).map(|t| colours[3 * t + c]).collect();
+        v.sort_by(f32::total_cmp);
+        v.get(n / 2).copied().unwrap_or(0.0) as f64
+    };
+    let ground = [median(0), median(1), median(2)];
+    // Scaled by 1/√3 into [0, 1], the range `otsu` bins.
+    let far: Vec<f64> = (0..n)
+        .map(|t| ((0..3).map(|c| (colours[3 * t + c] as f64 - ground[c]).powi(2)).sum::<f64>() / 3.0).sqrt())
+        .collect();
+    let threshold = otsu(&far);
+    let dot_class: Vec<bool> = far.iter().map(|&d| d > threshold).collect();
+    let lum = |t: usize| 0.2126 * colours[3 * t] as f64 + 0.7152 * colours[3 * t + 1] as f64 + 0.0722 * colours[3 * t + 2] as f64;
+    let mean_lum = |dot: bool| {
+        let (sum, k) = (0..n).filter(|&t| dot_class[t] == dot).fold((0.0, 0usize), |(s, k), t| (s + lum(t), k + 1));
+        sum / k.max(1) as f64
+    };
+    let dark_dots = mean_lum(true) < mean_lum(false);
+    let (mut dots, dot_label) = components(offsets, neighbours, &dot_class);
+    let ground_class: Vec<bool> = dot_class.iter().map(|&d| !d).collect();
+    let (grounds, _) = components(offsets, neighbours, &ground_class);
+    for g in grounds {
+        let mut touches = g.iter().flat_map(|&t| &neighbours[offsets[t] as usize..offsets[t + 1] as usize]).map(|&j| dot_label[j as usize]).filter(|&l| l != u32::MAX);
+        let Some(first) = touches.next() else { continue };
+        if touches.all(|l| l == first) && g.len() < dots[first as usize].len() {
+            dots[first as usize].extend(g);
+        }
+    }
+    Segmentation { threshold, dark_dots, dot_class, components: dots }
+}
+
+/// [`measure`] where only the texels with `counted` set enter a dot's shape (all of them join
+/// dots): the continued border texels ([`crate::synth::ties::continued`]) stand for points the
+/// chart across the seam also covers, and counted twice they weigh a strip along every seam
+/// through a dot double, stretching it along the seam (round dots painted on spot's texels at
+/// 128²: median aspect 1.10 with them, see docs/measures.md). So `counted` is the *negation*
+/// of `continued`.
+pub fn measure_counting(positions: &[DVec3], offsets: &[u32], neighbours: &[u32], colours: &[f32], s: f64, counted: &[bool]) -> DotMeasure {
+    let seg = segment(offsets, neighbours, colours);
+    let (mut aspects, mut radii) = (Vec::new(), Vec::new());
+    for mut members in seg.components {
         members.retain(|&t| counted[t]);
         if members.len() < MIN_TEXELS {
             continue;
@@ -191,32 +272,85 @@ pub fn measure_counting(positions: &[DVec3], offsets: &[u32], neighbours: &[u32]
     }
     aspects.sort_by(f64::total_cmp);
     let median_aspect = if aspects.is_empty() { f64::NAN } else { aspects[aspects.len() / 2] };
+    let aspect_ci = median_interval(&aspects);
     let k = radii.len() as f64;
     let mean_radius = radii.iter().sum::<f64>() / k;
     let sd = (radii.iter().map(|r| (r - mean_radius).powi(2)).sum::<f64>() / k).sqrt();
-    DotMeasure { dots: radii.len(), median_aspect, mean_radius, radius_cv: sd / mean_radius, threshold, dark_dots }
+    DotMeasure { dots: radii.len(), median_aspect, aspect_ci, mean_radius, radius_cv: sd / mean_radius, threshold: seg.threshold, dark_dots: seg.dark_dots }
 }
 
-/// The dot measure of a texture (`img`, the W×H written texture) on a precompute file's texels.
+/// A precompute file's texels with a texture's colours at their pixels: what [`of_texture`]
+/// and [`mask`] read.
+struct OnTexels {
+    positions: Vec<DVec3>,
+    offsets: Vec<u32>,
+    neighbours: Vec<u32>,
+    colours: Vec<f32>,
+    s: f64,
+    /// Not a continued border texel ([`crate::synth::ties::continued`]).
+    counted: Vec<bool>,
+}
+
+impl OnTexels {
+    fn read(pre: &crate::precompute::Precompute, img: &crate::synth::image_io::Rgb) -> crate::error::Result<OnTexels> {
+        use crate::error::Error;
+        let t = pre.tables();
+        if img.width != t.width as usize || img.height != t.height as usize {
+            return Err(Error::input(pre.path(), format!("tables are {}x{}, the texture {}x{}", t.width, t.height, img.width, img.height)));
+        }
+        let positions: Vec<DVec3> = pre.get::<f64>("texel_position")?.chunks_exact(3).map(|c| DVec3::new(c[0], c[1], c[2])).collect();
+        let (off, nb) = (pre.get::<u32>("level0_graph_offsets")?, pre.get::<u32>("level0_graph_neighbours")?);
+        let s = pre.get::<f64>("texel_size")?.first().copied().unwrap_or(1.0);
+        let colours: Vec<f32> = t
+            .texel_pixel
+            .iter()
+            .flat_map(|p| {
+                let i = (p[1] as usize * img.width + p[0] as usize) * 3;
+                [img.data[i], img.data[i + 1], img.data[i + 2]]
+            })
+            .collect();
+        if positions.len() != t.texel_pixel.len() || off.len() != positions.len() + 1 || nb.iter().any(|&j| j as usize >= positions.len()) {
+            return Err(Error::input(pre.path(), "texel sections are inconsistent"));
+        }
+        let counted = crate::synth::ties::continued(pre)?.into_iter().map(|c| !c).collect();
+        Ok(OnTexels { positions, offsets: off.to_vec(), neighbours: nb.to_vec(), colours, s, counted })
+    }
+}
+
+/// The dot measure of a texture (`img`, the W×H written texture) on a precompute file's texels,
+/// continued border texels left out of the dots' shapes.
 pub fn of_texture(pre: &crate::precompute::Precompute, img: &crate::synth::image_io::Rgb) -> crate::error::Result<DotMeasure> {
-    use crate::error::Error;
+    let o = OnTexels::read(pre, img)?;
+    Ok(measure_counting(&o.positions, &o.offsets, &o.neighbours, &o.colours, o.s, &o.counted))
+}
+
+/// What the measure saw, as a W×H image to look at: dot texels black (continued border texels
+/// of a dot dark blue, filled holes dark green), specks (components under [`MIN_TEXELS`]
+/// counted texels) red, the ground white, pixels that are no texel mid grey.
+pub fn mask(pre: &crate::precompute::Precompute, img: &crate::synth::image_io::Rgb) -> crate::error::Result<crate::synth::image_io::Rgb> {
+    let o = OnTexels::read(pre, img)?;
+    let seg = segment(&o.offsets, &o.neighbours, &o.colours);
+    let mut colour = vec![[1.0f32; 3]; o.positions.len()];
+    for c in &seg.components {
+        let speck = c.iter().filter(|&&t| o.counted[t]).count() < MIN_TEXELS;
+        for &t in c {
+            colour[t] = if speck {
+                [0.9, 0.1, 0.1]
+            } else if !o.counted[t] {
+                [0.1, 0.1, 0.6]
+            } else if !seg.dot_class[t] {
+                [0.1, 0.45, 0.1]
+            } else {
+                [0.0; 3]
+            };
+        }
+    }
     let t = pre.tables();
-    if img.width != t.width as usize || img.height != t.height as usize {
-        return Err(Error::input(pre.path(), format!("tables are {}x{}, the texture {}x{}", t.width, t.height, img.width, img.height)));
+    let (w, h) = (t.width as usize, t.height as usize);
+    let mut data = vec![0.5f32; w * h * 3];
+    for (k, p) in t.texel_pixel.iter().enumerate() {
+        let i = (p[1] as usize * w + p[0] as usize) * 3;
+        data[i..i + 3].copy_from_slice(&colour[k]);
     }
-    let pos: Vec<DVec3> = pre.get::<f64>("texel_position")?.chunks_exact(3).map(|c| DVec3::new(c[0], c[1], c[2])).collect();
-    let (off, nb) = (pre.get::<u32>("level0_graph_offsets")?, pre.get::<u32>("level0_graph_neighbours")?);
-    let s = pre.get::<f64>("texel_size")?.first().copied().unwrap_or(1.0);
-    let colours: Vec<f32> = t
-        .texel_pixel
-        .iter()
-        .flat_map(|p| {
-            let i = (p[1] as usize * img.width + p[0] as usize) * 3;
-            [img.data[i], img.data[i + 1], img.data[i + 2]]
-        })
-        .collect();
-    if pos.len() != t.texel_pixel.len() || off.len() != pos.len() + 1 || nb.iter().any(|&j| j as usize >= pos.len()) {
-        return Err(Error::input(pre.path(), "texel sections are inconsistent"));
-    }
-    Ok(measure_counting(&pos, off, nb, &colours, s, &crate::synth::ties::continued(pre)?))
+    Ok(crate::synth::image_io::Rgb { width: w, height: h, data })
 }
