@@ -2,7 +2,8 @@
 //! (issue 14), next to one synth step on the same tables, in one run.
 //!
 //! `invariants PRECOMPUTE WEIGHTS [STEPS]` prints one JSON line: median wall seconds of the
-//! invariant pass (`check_invariants`), of the payload hash, of one surface-network step
+//! invariant pass (`check_invariants`), of its gutter part alone (`invariants::check_gutter`: the
+//! `gutter_*` sections synth's texture writer reads), of the payload hash, of one surface-network step
 //! (forward + backward + Adam, every layer), and the ratio check / step.
 
 use std::path::Path;
@@ -39,6 +40,8 @@ fn main() {
         )
     };
     let check = time(&|| pre.check_invariants(&Limits::DEFAULT).unwrap());
+    let texels = pre.tables().texel_pixel.len() as u64;
+    let gutter = time(&|| surftex::precompute::invariants::check_gutter(&pre, texels).unwrap());
     let hash = time(&|| pre.verify_hash().unwrap());
 
     let vgg = Vgg::load(Path::new(&args[1])).unwrap();
@@ -62,7 +65,8 @@ fn main() {
         "{}",
         serde_json::json!({
             "texels": n, "threads": rayon::current_num_threads(),
-            "invariant_check_seconds": check, "payload_hash_seconds": hash,
+            "invariant_check_seconds": check, "gutter_check_seconds": gutter,
+            "gutter_pixels": pre.info("gutter_pixel").map_or(0, |s| s.shape[0]), "payload_hash_seconds": hash,
             "synth_step_seconds": step, "check_over_step": check / step,
             "open_checks_over_step": (check + hash) / step,
         })

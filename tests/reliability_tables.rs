@@ -44,6 +44,7 @@ fn consistent_hashes_with_broken_content_are_refused_naming_the_invariant() {
     let p = Precompute::open(&path).unwrap();
     let n0 = p.tables().levels[0].count;
     let r = |name: &str| section(&p, name).start;
+    let gutter = p.info("gutter_pixel").unwrap().shape[0] as usize;
 
     // (what, edit, expected words in the message)
     type Edit = Box<dyn Fn(&mut Vec<u8>, &dyn Fn(&str) -> usize)>;
@@ -83,6 +84,28 @@ fn consistent_hashes_with_broken_content_are_refused_naming_the_invariant() {
             let v = u32::from_le_bytes(b[o + 4..o + 8].try_into().unwrap());
             put_u32(b, o + 4, v - 1);
         }), "backward"),
+        ("gutter pixel on a used texel", Box::new(move |b: &mut Vec<u8>, r: &dyn Fn(&str) -> usize| {
+            // Texel 0's pixel in place of the last gutter pixel before it in row-major order
+            // (or the first one), so the order stays ascending and only the overlap is wrong.
+            let (g, t) = (r("gutter_pixel"), r("texel_pixel"));
+            let at = |o: usize| u32::from_le_bytes(b[o..o + 4].try_into().unwrap()) as u64;
+            let key = |o: usize| at(o + 4) * 32 + at(o);
+            let k = (0..gutter).take_while(|&k| key(g + 8 * k) < key(t)).last().unwrap_or(0);
+            let texel: [u8; 8] = b[t..t + 8].try_into().unwrap();
+            b[g + 8 * k..g + 8 * k + 8].copy_from_slice(&texel);
+        }), "is a used texel"),
+        ("gutter pixels out of order", Box::new(|b: &mut Vec<u8>, r: &dyn Fn(&str) -> usize| {
+            let g = r("gutter_pixel");
+            let (p0, p1): ([u8; 8], [u8; 8]) = (b[g..g + 8].try_into().unwrap(), b[g + 8..g + 16].try_into().unwrap());
+            b[g..g + 8].copy_from_slice(&p1);
+            b[g + 8..g + 16].copy_from_slice(&p0);
+        }), "ascending row-major"),
+        ("gutter corner out of range", Box::new(|b: &mut Vec<u8>, r: &dyn Fn(&str) -> usize| put_u32(b, r("gutter_tap_index"), u32::MAX)), "gutter_tap_index[0][0]"),
+        ("gutter weights sum to 0", Box::new(|b: &mut Vec<u8>, r: &dyn Fn(&str) -> usize| {
+            b[r("gutter_tap_index")..][..16].fill(0);
+            b[r("gutter_tap_weight")..][..16].fill(0);
+        }), "gutter pixel 0's corner weights sum to 0"),
+        ("gutter weight NaN", Box::new(|b: &mut Vec<u8>, r: &dyn Fn(&str) -> usize| b[r("gutter_tap_weight") + 4..][..4].copy_from_slice(&f32::NAN.to_le_bytes())), "gutter_tap_weight[0][1]"),
     ];
     for (what, edit, words) in cases {
         let mut b = good.clone();
@@ -92,6 +115,7 @@ fn consistent_hashes_with_broken_content_are_refused_naming_the_invariant() {
         assert!(e.contains(words), "{what}: expected {words:?} in {e}");
     }
     assert!(n0 > 10);
+    assert!(gutter > 2, "the cube's gutter should have pixels to corrupt");
 }
 
 /// The framing bytes no invariant of the tables covers: reserved fields, unused shape

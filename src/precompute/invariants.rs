@@ -6,12 +6,13 @@
 //! The engine-facing tables (taps, weights, backward tables, poolings, `texel_pixel`) are checked
 //! by [`crate::tables::SurfaceTables::validate`]; this module checks the header dimensions
 //! against their limit and the `meta` record, and the sections only `inspect`, the GLB writer
-//! and the exporters read: per-texel geometry, graphs, representatives, charts, texel sizes.
+//! and the exporters read: per-texel geometry, graphs, representatives, charts, texel sizes, and
+//! the gutter that synth's texture writer reads.
 //! Only layout and ranges are checked here, not the values of a rule (frames, border placement).
 
 use super::Precompute;
 use crate::limits::Limits;
-use crate::tables::TAPS;
+use crate::tables::{CORNERS, TAPS};
 
 /// The broken invariant, in words (the caller adds the file name).
 pub type Broken = String;
@@ -126,6 +127,76 @@ pub fn check_sections(p: &Precompute) -> Result<(), Broken> {
         }
         if let Some(&r) = reps.iter().find(|&&r| r as u64 >= n0) {
             return Err(format!("level{l}_representative: texel {r} out of range ({n0} texels)"));
+        }
+    }
+    check_gutter(p, n0)
+}
+
+/// Largest |Σ weights − 1| of a gutter pixel's kept corners (f32 weights renormalized in f64,
+/// then rounded: a few ulps off 1).
+const GUTTER_WEIGHT_SUM_EPS: f32 = 1e-5;
+
+/// The `gutter_*` sections (what synth's writer reads for the unused pixels around the charts):
+/// the three agree in length with each other and with `meta`'s `gutter_pixels`; pixels lie on
+/// the image, in strictly ascending row-major order (so none twice) and none is a used texel;
+/// each pixel's corners are texels (index < N), weights finite in [0, 1], 0 with index 0 for a
+/// dropped corner, and the kept ones sum to 1.
+pub fn check_gutter(p: &Precompute, n0: u64) -> Result<(), Broken> {
+    let t = p.tables();
+    let (w, h) = (t.width as u64, t.height as u64);
+    let rows = |name: &str, cols: u64| -> Result<u64, Broken> {
+        let s = p.info(name).map(|s| s.shape.clone()).ok_or_else(|| format!("missing section {name}"))?;
+        if s.len() != 2 || s[1] != cols {
+            return Err(format!("section {name}: shape {s:?}, expected [G, {cols}]"));
+        }
+        Ok(s[0])
+    };
+    let g = rows("gutter_pixel", 2)?;
+    for name in ["gutter_tap_index", "gutter_tap_weight"] {
+        if rows(name, CORNERS as u64)? != g {
+            return Err(format!("section {name}: {} rows for {g} gutter pixels", rows(name, CORNERS as u64)?));
+        }
+    }
+    let meta = p.meta().get("gutter_pixels").and_then(|v| v.as_u64());
+    if meta != Some(g) {
+        return Err(format!("{g} gutter pixels but meta's gutter_pixels is {}", meta.map_or("missing".into(), |m| m.to_string())));
+    }
+    let px = p.get::<u32>("gutter_pixel").map_err(|_| "section gutter_pixel: not u32".to_string())?;
+    let ix = p.get::<u32>("gutter_tap_index").map_err(|_| "section gutter_tap_index: not u32".to_string())?;
+    let wt = p.get::<f32>("gutter_tap_weight").map_err(|_| "section gutter_tap_weight: not f32".to_string())?;
+    // Used pixels, one bit each (texel_pixel was checked in range and without repeats).
+    let mut used = vec![0u64; (w * h).div_ceil(64) as usize];
+    for q in t.texel_pixel {
+        let i = q[1] as u64 * w + q[0] as u64;
+        used[(i / 64) as usize] |= 1 << (i % 64);
+    }
+    let mut prev: Option<u64> = None;
+    for k in 0..g as usize {
+        let (x, y) = (px[2 * k] as u64, px[2 * k + 1] as u64);
+        if x >= w || y >= h {
+            return Err(format!("gutter_pixel[{k}] = ({x}, {y}) off the {w}x{h} image"));
+        }
+        let i = y * w + x;
+        if prev.is_some_and(|j| i <= j) {
+            return Err(format!("gutter_pixel[{k}] = ({x}, {y}): not in strictly ascending row-major order"));
+        }
+        prev = Some(i);
+        if used[(i / 64) as usize] >> (i % 64) & 1 == 1 {
+            return Err(format!("gutter_pixel[{k}] = ({x}, {y}) is a used texel"));
+        }
+        let mut sum = 0.0f32;
+        for j in 0..CORNERS {
+            let (c, cw) = (ix[CORNERS * k + j], wt[CORNERS * k + j]);
+            if !(cw.is_finite() && (0.0..=1.0).contains(&cw)) {
+                return Err(format!("gutter_tap_weight[{k}][{j}] = {cw} outside [0, 1]"));
+            }
+            if c as u64 >= n0 || (cw == 0.0 && c != 0) {
+                return Err(format!("gutter_tap_index[{k}][{j}] = {c} (weight {cw}): out of range ({n0} texels) or a dropped corner not 0"));
+            }
+            sum += cw;
+        }
+        if (sum - 1.0).abs() > GUTTER_WEIGHT_SUM_EPS {
+            return Err(format!("gutter pixel {k}'s corner weights sum to {sum}, not 1"));
         }
     }
     Ok(())
