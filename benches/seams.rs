@@ -5,7 +5,9 @@
 //!    gutter: `BorderRule::Clamp`, format 2's placement) and with the new one (continued border
 //!    texels + gutter), same exemplar, seed and steps; beside them the ratio of a 2D texture of
 //!    the same exemplar laid straight on the same atlas (tiled at one exemplar pixel per texel,
-//!    the scale synthesis reproduces). Level 0 and mip level 1.
+//!    the scale synthesis reproduces). Level 0 and mip level 1. Below each mesh, where the new
+//!    rule's seam step comes from ([`breakdown`]): by the texel footprint of the faces read and
+//!    by the edge's dihedral angle.
 //! 2. **Dot measure** (`surftex::measure::dots`) of the dots exemplar synthesized on a closed
 //!    curved mesh (spot) and on a flat isometric grid (a unit square, UV = xy) through the same
 //!    chain: median aspect ratio and radius spread.
@@ -17,7 +19,7 @@
 //!
 //! Environment: `SEAMS_MESHES` (comma-separated names under assets/meshes, default
 //! spot,stanford-bunny,fandisk,rocker-arm), `SEAMS_STYLE` (default pebbles.jpg),
-//! `SEAMS_STEPS` (default 100), `DOTS_STEPS` (default 150), `ASSETS`, `CACHE`, `WEIGHTS`.
+//! `SEAMS_TANGENTS` (the seam part's `--tangents` rule, default paper), `SEAMS_STEPS` (default 100), `DOTS_STEPS` (default 150), `ASSETS`, `CACHE`, `WEIGHTS`.
 //! Unwraps come from (and go to) the cache; everything else is computed in a temp dir.
 
 use std::path::{Path, PathBuf};
@@ -47,13 +49,19 @@ fn unwrapped(assets: &Path, cache: &Path, name: &str, res: u32) -> Mesh {
 }
 
 fn tables(mesh: &Mesh, res: u32, rule: BorderRule, dest: &Path) -> PathBuf {
-    let params = Params { width: res, height: res, levels: 6, tangents: TangentRule::Paper };
+    tables_with(mesh, res, rule, TangentRule::Paper, dest)
+}
+
+fn tables_with(mesh: &Mesh, res: u32, rule: BorderRule, tangents: TangentRule, dest: &Path) -> PathBuf {
+    let params = Params { width: res, height: res, levels: 6, tangents };
     let c = precompute::compute_with(mesh, &params, rule).expect("precompute");
     file::write(dest, "bench", "bench", &params, &c).expect("write tables")
 }
 
 struct Synth {
     seam: seam::SeamMeasure,
+    /// The measure's spots (surface placement), for the breakdown.
+    spots: Vec<seam::Spot>,
     /// The first version of the measure (samples 0.75 px along each face's UV normal).
     uv_offset: seam::SeamMeasure,
     mip1: seam::SeamMeasure,
@@ -69,7 +77,34 @@ fn synthesize(pre: &Path, style: &Path, weights: &Path, steps: usize, out: &Path
     let r = synth::run(&o).expect("synth");
     let (mesh, img, _) = surftex::measure::load_textured(out).expect("read output");
     let links = mesh.topology().links;
-    Synth { seam: seam::measure(&mesh, &links, &img), uv_offset: seam::measure_with(&mesh, &links, &img, seam::Placement::UvOffset), mip1: seam::measure(&mesh, &links, &seam::mip(&img)), out: out.to_path_buf(), seconds: r.seconds }
+    let spots = seam::spots(&mesh, &links, &img, seam::Placement::Surface);
+    Synth { seam: seam::SeamMeasure::of(&spots), spots, uv_offset: seam::measure_with(&mesh, &links, &img, seam::Placement::UvOffset), mip1: seam::measure(&mesh, &links, &seam::mip(&img)), out: out.to_path_buf(), seconds: r.seconds }
+}
+
+/// Where the seam step of a texture comes from: for each kind of seam spot, its share of the
+/// seam spots and its mean step over the mean step of *all* interior spots (so a kind with
+/// ratio 1 adds nothing; the shares weight the kinds into the overall ratio). Kinds: the texel
+/// footprint of the faces read (a UV map compressed fourfold or more there: a bilinear read
+/// mixes texels ≥ 4 s apart, which no placement of border texels can make continuous) and the
+/// dihedral angle of the edge (sharp creases), and the ratio with the compressed spots of both
+/// kinds left out.
+fn breakdown(spots: &[seam::Spot]) -> Vec<(&'static str, f64, f64)> {
+    let inner = seam::SeamMeasure::of(spots).interior_step;
+    let seams = spots.iter().filter(|s| s.seam).count() as f64;
+    let kind = |label: &'static str, keep: &dyn Fn(&seam::Spot) -> bool| {
+        let (sum, n) = spots.iter().filter(|s| s.seam && keep(s)).fold((0.0, 0usize), |a, s| (a.0 + s.step, a.1 + 1));
+        (label, n as f64 / seams, sum / n as f64 / inner)
+    };
+    let compressed = |s: &seam::Spot| s.footprint >= 4.0;
+    let mut v = vec![
+        kind("footprint<4s", &|s| !compressed(s)),
+        kind("footprint>=4s", &compressed),
+        kind("dihedral<30", &|s| s.dihedral < 30.0),
+        kind("dihedral>=30", &|s| s.dihedral >= 30.0),
+    ];
+    let kept: Vec<seam::Spot> = spots.iter().filter(|s| !compressed(s)).copied().collect();
+    v.push(("ratio without footprint>=4s spots", kept.iter().filter(|s| s.seam).count() as f64 / seams, seam::SeamMeasure::of(&kept).ratio));
+    v
 }
 
 /// The exemplar tiled over a W×H atlas at one exemplar pixel per texel.
@@ -96,6 +131,7 @@ fn main() {
     let pre_res: u32 = env("PRECOMPUTE_RES", "1024").parse().unwrap();
     let pre_reps: usize = env("PRECOMPUTE_REPS", "3").parse().unwrap();
     let style = assets.join("styles").join(env("SEAMS_STYLE", "pebbles.jpg"));
+    let seam_tangents = TangentRule::parse_spec(&env("SEAMS_TANGENTS", "paper")).expect("SEAMS_TANGENTS: a --tangents rule");
     let dots_style = assets.join("styles/dots.png");
     let parts = env("SEAMS_PARTS", "seams,dots,precompute");
     let meshes = if parts.contains("seams") { env("SEAMS_MESHES", "spot,stanford-bunny,fandisk,rocker-arm") } else { String::new() };
@@ -103,7 +139,7 @@ fn main() {
     let w = work.path();
     let started = Instant::now();
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
-    println!("seams benchmark: {res}², {steps} steps (style {}), dots {dot_steps} steps; load average {}", style.display(), load.split(' ').take(3).collect::<Vec<_>>().join(" "));
+    println!("seams benchmark: {res}², {steps} steps (style {}, tangents {}), dots {dot_steps} steps; load average {}", style.display(), seam_tangents.name(), load.split(' ').take(3).collect::<Vec<_>>().join(" "));
 
     // 1. Seam ratio per mesh.
     println!("{:<16} {:>7} {:>7} | {:>9} {:>9} {:>9} | {:>9} {:>9} {:>9} | {:>9} {:>9} | goal", "mesh", "charts", "seams", "old", "new", "2D atlas", "old mip1", "new mip1", "2D mip1", "old uv-off", "new uv-off");
@@ -116,7 +152,7 @@ fn main() {
         for rule in [BorderRule::Clamp, BorderRule::Continue] {
             let dir = w.join(format!("{name}-{rule:?}"));
             std::fs::create_dir_all(&dir).unwrap();
-            let t = tables(&mesh, res, rule, &dir.join("tables.stp"));
+            let t = tables_with(&mesh, res, rule, seam_tangents, &dir.join("tables.stp"));
             r.push(synthesize(&t, &style, &weights, steps, &dir.join("out")));
         }
         let flat = laid_on_atlas(&style, res as usize, res as usize);
@@ -126,7 +162,10 @@ fn main() {
             name, charts, r[1].seam.seam_edges, r[0].seam.ratio, r[1].seam.ratio, f0.ratio, r[0].mip1.ratio, r[1].mip1.ratio, f1.ratio, r[0].uv_offset.ratio, r[1].uv_offset.ratio,
             r[1].seam.ratio / 1.1, r[0].seconds, r[1].seconds
         );
+        let split = breakdown(&r[1].spots);
+        println!("{:<16} new, by seam spot: {}", "", split.iter().map(|(k, share, ratio)| format!("{k} {:.0}% {ratio:.3}", share * 100.0)).collect::<Vec<_>>().join(" | "));
         rows.push(serde_json::json!({"mesh": name, "charts": charts, "old": r[0].seam.json(), "new": r[1].seam.json(), "atlas_2d": f0.json(),
+            "new_breakdown": split.iter().map(|(k, share, ratio)| serde_json::json!({"spots": k, "seam_share": share, "ratio": ratio})).collect::<Vec<_>>(),
             "old_uv_offset": r[0].uv_offset.ratio, "new_uv_offset": r[1].uv_offset.ratio, "old_mip1": r[0].mip1.ratio, "new_mip1": r[1].mip1.ratio, "atlas_2d_mip1": f1.ratio}));
     }
 

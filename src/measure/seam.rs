@@ -108,17 +108,88 @@ pub fn measure(mesh: &Mesh, links: &[[EdgeLink; 3]], img: &Rgb) -> SeamMeasure {
 
 /// [`measure`] with either placement of the samples.
 pub fn measure_with(mesh: &Mesh, links: &[[EdgeLink; 3]], img: &Rgb, placement: Placement) -> SeamMeasure {
+    SeamMeasure::of(&spots(mesh, links, img, placement))
+}
+
+/// One spot of the measure: its step and what it lies on (for breaking the ratio down).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Spot {
+    /// Mesh edge: 3·f + e for edge e of face f (f < g, the face across it).
+    pub edge: u32,
+    pub seam: bool,
+    /// Euclidean RGB distance of the two samples.
+    pub step: f64,
+    /// Angle between the normals of f and g, degrees (0: flat; 90: a right-angled crease).
+    pub dihedral: f64,
+    /// Texel footprint: the longest world distance, in texel sizes s, that one pixel step spans
+    /// in the faces the two samples lie in (1 on a chart at the layout's median density; 4: the
+    /// UV map there is compressed fourfold, so a bilinear read mixes texels 4 s apart).
+    pub footprint: f64,
+}
+
+impl SeamMeasure {
+    /// The figures of a set of spots (in the order [`spots`] gives them: the sums, and so the
+    /// bits, are those of [`measure_with`]).
+    pub fn of(spots: &[Spot]) -> SeamMeasure {
+        let (mut seam, mut inner) = ((0.0f64, 0usize), (0.0f64, 0usize));
+        let mut seam_edges = 0;
+        let mut last = None;
+        for sp in spots {
+            let acc = if sp.seam { &mut seam } else { &mut inner };
+            acc.0 += sp.step;
+            acc.1 += 1;
+            if sp.seam && last != Some(sp.edge) {
+                seam_edges += 1;
+            }
+            last = Some(sp.edge);
+        }
+        let mean = |a: (f64, usize)| if a.1 > 0 { a.0 / a.1 as f64 } else { f64::NAN };
+        let (ms, mi) = (mean(seam), mean(inner));
+        SeamMeasure {
+            ratio: if mi > 0.0 { ms / mi } else { f64::NAN },
+            seam_step: ms,
+            interior_step: mi,
+            seam_edges,
+            seam_spots: seam.1,
+            interior_spots: inner.1,
+        }
+    }
+}
+
+/// Longest world length, in units of `s`, of a unit pixel step in face `f` (the larger singular
+/// value of its pixel→world map over `s`); infinite for a face without UV area.
+fn footprint(mesh: &Mesh, f: usize, w: f64, h: f64, s: f64) -> f64 {
+    let uv = mesh.uv_corners(f);
+    let t = uv.map(|q| DVec2::new(q.x * w, (1.0 - q.y) * h));
+    let (e1, e2) = (t[1] - t[0], t[2] - t[0]);
+    let d = e1.perp_dot(e2);
+    if d == 0.0 || !d.is_finite() {
+        return f64::INFINITY;
+    }
+    // Pixel steps (1, 0) and (0, 1) as world vectors: columns of the map J; σ_max² is the larger
+    // eigenvalue of JᵀJ.
+    let p = mesh.corners(f);
+    let (w1, w2) = (p[1] - p[0], p[2] - p[0]);
+    let col = |o: DVec2| w1 * (o.perp_dot(e2) / d) + w2 * (e1.perp_dot(o) / d);
+    let (a, b) = (col(DVec2::X), col(DVec2::Y));
+    let (aa, bb, ab) = (a.dot(a), b.dot(b), a.dot(b));
+    let tr = 0.5 * (aa + bb);
+    let disc = (0.25 * (aa - bb) * (aa - bb) + ab * ab).sqrt();
+    (tr + disc).sqrt() / s
+}
+
+/// Every spot of the measure, edge by edge (faces ascending), with its step and attributes.
+pub fn spots(mesh: &Mesh, links: &[[EdgeLink; 3]], img: &Rgb, placement: Placement) -> Vec<Spot> {
     let (w, h) = (img.width as f64, img.height as f64);
     let surf = Surface::new(mesh, links);
     let s = crate::precompute::texels::texel_size(mesh, img.width as u32, img.height as u32).unwrap_or(f64::NAN);
     let mut scratch = Vec::new();
-    let (mut seam, mut inner) = ((0.0f64, 0usize), (0.0f64, 0usize));
-    let mut seam_edges = 0;
+    let mut out = Vec::new();
     // The UV (pixel space) of a surface point, through its own face.
     let uv_of = |p: SurfacePoint| {
         let uv = mesh.uv_corners(p.face as usize);
         let t = uv[0] * p.bary[0] + uv[1] * p.bary[1] + uv[2] * p.bary[2];
-        DVec2::new(t.x * w, (1.0 - t.y) * h)
+        (DVec2::new(t.x * w, (1.0 - t.y) * h), p.face as usize)
     };
     for f in 0..mesh.triangles.len() {
         for e in 0..3 {
@@ -159,11 +230,11 @@ pub fn measure_with(mesh: &Mesh, links: &[[EdgeLink; 3]], img: &Rgb, placement: 
             };
             let (nf, ng) = (inward(f, fi, fj), inward(g, gi, gj));
             let spots = sf.2.max(sg.2).ceil().max(1.0) as usize;
-            let mut any = false;
+            let dihedral = surf.normal(f as u32).dot(surf.normal(g as u32)).clamp(-1.0, 1.0).acos().to_degrees();
             for k in 0..spots {
                 let t = (k as f64 + 0.5) / spots as f64;
                 let (pf, pg) = match placement {
-                    Placement::UvOffset => (sf.0 + sf.1 * t + sf.3 * OFFSET, sg.0 + sg.1 * t + sg.3 * OFFSET),
+                    Placement::UvOffset => ((sf.0 + sf.1 * t + sf.3 * OFFSET, f), (sg.0 + sg.1 * t + sg.3 * OFFSET, g)),
                     Placement::Surface => {
                         let (Some(nf), Some(ng)) = (nf, ng) else { break };
                         let mut go = |face: usize, i: usize, j: usize, dir: DVec3| {
@@ -177,28 +248,14 @@ pub fn measure_with(mesh: &Mesh, links: &[[EdgeLink; 3]], img: &Rgb, placement: 
                         (a, b)
                     }
                 };
-                let (cf, cg) = (bilinear(img, pf), bilinear(img, pg));
+                let (cf, cg) = (bilinear(img, pf.0), bilinear(img, pg.0));
                 let step = ((cf[0] - cg[0]).powi(2) + (cf[1] - cg[1]).powi(2) + (cf[2] - cg[2]).powi(2)).sqrt();
-                let acc = if is_seam { &mut seam } else { &mut inner };
-                acc.0 += step;
-                acc.1 += 1;
-                any = true;
-            }
-            if is_seam && any {
-                seam_edges += 1;
+                let footprint = footprint(mesh, pf.1, w, h, s).max(footprint(mesh, pg.1, w, h, s));
+                out.push(Spot { edge: (3 * f + e) as u32, seam: is_seam, step, dihedral, footprint });
             }
         }
     }
-    let mean = |a: (f64, usize)| if a.1 > 0 { a.0 / a.1 as f64 } else { f64::NAN };
-    let (ms, mi) = (mean(seam), mean(inner));
-    SeamMeasure {
-        ratio: if mi > 0.0 { ms / mi } else { f64::NAN },
-        seam_step: ms,
-        interior_step: mi,
-        seam_edges,
-        seam_spots: seam.1,
-        interior_spots: inner.1,
-    }
+    out
 }
 
 /// A texture as its 8-bit PNG stores it (what viewers and `inspect` read back).
