@@ -19,7 +19,8 @@
 //!
 //! Environment: `SEAMS_MESHES` (comma-separated names under assets/meshes, default
 //! spot,stanford-bunny,fandisk,rocker-arm), `SEAMS_STYLE` (default pebbles.jpg),
-//! `SEAMS_TANGENTS` (the seam part's `--tangents` rule, default paper), `SEAMS_STEPS` (default 100), `DOTS_STEPS` (default 150), `ASSETS`, `CACHE`, `WEIGHTS`.
+//! `SEAMS_TANGENTS` (the seam part's `--tangents` rule, default paper), `SEAMS_OLD` (0: skip the
+//! old rule's synthesis, its columns print NaN), `SEAMS_STEPS` (default 100), `DOTS_STEPS` (default 150), `ASSETS`, `CACHE`, `WEIGHTS`.
 //! Unwraps come from (and go to) the cache; everything else is computed in a temp dir.
 
 use std::path::{Path, PathBuf};
@@ -131,6 +132,8 @@ fn main() {
     let pre_res: u32 = env("PRECOMPUTE_RES", "1024").parse().unwrap();
     let pre_reps: usize = env("PRECOMPUTE_REPS", "3").parse().unwrap();
     let style = assets.join("styles").join(env("SEAMS_STYLE", "pebbles.jpg"));
+    // SEAMS_OLD=0: the new rule only (the old rule's columns print NaN), for a quick check.
+    let with_old = env("SEAMS_OLD", "1") != "0";
     let seam_tangents = TangentRule::parse_spec(&env("SEAMS_TANGENTS", "paper")).expect("SEAMS_TANGENTS: a --tangents rule");
     let dots_style = assets.join("styles/dots.png");
     let parts = env("SEAMS_PARTS", "seams,dots,precompute");
@@ -150,6 +153,11 @@ fn main() {
         let charts = precompute::texels::charts(&mesh, &links).iter().max().map_or(0, |m| m + 1);
         let mut r = Vec::new();
         for rule in [BorderRule::Clamp, BorderRule::Continue] {
+            if rule == BorderRule::Clamp && !with_old {
+                let none = seam::SeamMeasure::of(&[]);
+                r.push(Synth { seam: none, spots: Vec::new(), uv_offset: none, mip1: none, out: PathBuf::new(), seconds: f64::NAN });
+                continue;
+            }
             let dir = w.join(format!("{name}-{rule:?}"));
             std::fs::create_dir_all(&dir).unwrap();
             let t = tables_with(&mesh, res, rule, seam_tangents, &dir.join("tables.stp"));

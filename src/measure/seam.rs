@@ -24,7 +24,7 @@
 
 use crate::mesh::{EdgeLink, Mesh};
 use crate::synth::image_io::Rgb;
-use crate::precompute::texels::nudge;
+use crate::precompute::texels::{nudge, pixel_corners, pixel_of};
 use crate::precompute::trace::{Surface, SurfacePoint};
 use glam::{DVec2, DVec3};
 
@@ -159,8 +159,7 @@ impl SeamMeasure {
 /// Longest world length, in units of `s`, of a unit pixel step in face `f` (the larger singular
 /// value of its pixel→world map over `s`); infinite for a face without UV area.
 fn footprint(mesh: &Mesh, f: usize, w: f64, h: f64, s: f64) -> f64 {
-    let uv = mesh.uv_corners(f);
-    let t = uv.map(|q| DVec2::new(q.x * w, (1.0 - q.y) * h));
+    let t = pixel_corners(mesh, f, w as u32, h as u32);
     let (e1, e2) = (t[1] - t[0], t[2] - t[0]);
     let d = e1.perp_dot(e2);
     if d == 0.0 || !d.is_finite() {
@@ -186,11 +185,7 @@ pub fn spots(mesh: &Mesh, links: &[[EdgeLink; 3]], img: &Rgb, placement: Placeme
     let mut scratch = Vec::new();
     let mut out = Vec::new();
     // The UV (pixel space) of a surface point, through its own face.
-    let uv_of = |p: SurfacePoint| {
-        let uv = mesh.uv_corners(p.face as usize);
-        let t = uv[0] * p.bary[0] + uv[1] * p.bary[1] + uv[2] * p.bary[2];
-        (DVec2::new(t.x * w, (1.0 - t.y) * h), p.face as usize)
-    };
+    let uv_of = |p: SurfacePoint| (pixel_of(mesh, p, w, h), p.face as usize);
     for f in 0..mesh.triangles.len() {
         for e in 0..3 {
             let Some((g, ge)) = links[f][e].across() else { continue };

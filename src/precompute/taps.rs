@@ -50,11 +50,8 @@ impl Lookup<'_> {
     /// Bilinear corners (texel, weight) of a landing point, renormalized over the kept ones;
     /// `None` when no corner is kept. Corner order: (x0,y0), (x0+1,y0), (x0,y0+1), (x0+1,y0+1).
     pub fn bilinear(&self, p: SurfacePoint) -> Option<[(u32, f64); CORNERS]> {
-        let uv = self.mesh.uv_corners(p.face as usize);
-        let u = uv[0].x * p.bary[0] + uv[1].x * p.bary[1] + uv[2].x * p.bary[2];
-        let v = uv[0].y * p.bary[0] + uv[1].y * p.bary[1] + uv[2].y * p.bary[2];
-        let px = u * self.width as f64 - 0.5;
-        let py = (1.0 - v) * self.height as f64 - 0.5;
+        let q = super::texels::pixel_of(self.mesh, p, self.width as f64, self.height as f64);
+        let (px, py) = (q.x - 0.5, q.y - 0.5);
         if !px.is_finite() || !py.is_finite() {
             return None;
         }

@@ -125,6 +125,14 @@ pub fn pixel_corners(mesh: &Mesh, f: usize, w: u32, h: u32) -> [DVec2; 3] {
     uv.map(|t| DVec2::new(t.x * w as f64, (1.0 - t.y) * h as f64))
 }
 
+/// Pixel-space position of surface point `p` through its own face's UVs in a W×H image (the
+/// one map from barycentrics to pixels: level-0 taps, border ties, the seam measure).
+pub fn pixel_of(mesh: &Mesh, p: SurfacePoint, w: f64, h: f64) -> DVec2 {
+    let uv = mesh.uv_corners(p.face as usize);
+    let t = uv[0] * p.bary[0] + uv[1] * p.bary[1] + uv[2] * p.bary[2];
+    DVec2::new(t.x * w, (1.0 - t.y) * h)
+}
+
 /// The texel size at level 0: per triangle sqrt(world area / UV area in pixels), median over
 /// the triangles with positive areas (upper median, so it is always one triangle's value).
 pub fn texel_size(mesh: &Mesh, w: u32, h: u32) -> Option<f64> {

@@ -23,7 +23,7 @@
 use crate::engine::{Engine, Gram, Loss, Objective};
 use crate::error::Result;
 use crate::precompute::trace::SurfacePoint;
-use crate::precompute::{taps, Precompute};
+use crate::precompute::{taps, texels, Precompute};
 use crate::tables::CORNERS;
 
 /// The tie of one resolution's tables: tied texels ascending, each with its corners (texel,
@@ -50,11 +50,8 @@ fn positions(pre: &Precompute) -> Result<Vec<(f64, f64)>> {
     }
     Ok((0..face.len())
         .map(|t| {
-            let uv = mesh.uv_corners(face[t] as usize);
-            let b = &bary[3 * t..3 * t + 3];
-            let x = (uv[0].x * b[0] + uv[1].x * b[1] + uv[2].x * b[2]) * w;
-            let y = (1.0 - (uv[0].y * b[0] + uv[1].y * b[1] + uv[2].y * b[2])) * h;
-            (x, y)
+            let q = texels::pixel_of(&mesh, SurfacePoint { face: face[t], bary: [bary[3 * t], bary[3 * t + 1], bary[3 * t + 2]] }, w, h);
+            (q.x, q.y)
         })
         .collect())
 }
