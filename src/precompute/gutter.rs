@@ -15,6 +15,7 @@
 //! texel straddling a chart's border averages level-0 pixels up to one ring out, and the
 //! level-1 texel beyond it, which bilinear filtering there also reads, rings two and three.
 
+use super::bands;
 use super::taps::Lookup;
 use super::texels::{self, closest, nudge, pixel_corners};
 use super::trace::{Surface, SurfacePoint};
@@ -25,8 +26,6 @@ use rayon::prelude::*;
 
 /// How many rings of unused pixels around the used texels get a continued value.
 pub const RINGS: u32 = 3;
-/// Rows per band of parallel work.
-const BAND: u32 = 16;
 
 /// Gutter pixels in row-major order with their bilinear corners (texel index, weight; weight 0
 /// and index 0 for a dropped corner, the kept weights sum to 1).
@@ -66,7 +65,6 @@ fn ring_distance(at_pixel: &[u32], w: usize, h: usize) -> Vec<u8> {
 pub fn gutter(surf: &Surface, mesh: &Mesh, links: &[[EdgeLink; 3]], look: &Lookup, w: u32, h: u32) -> Gutter {
     let (wu, hu) = (w as usize, h as usize);
     let dist = ring_distance(look.at_pixel, wu, hu);
-    let bands = h.div_ceil(BAND) as usize;
     let pad = RINGS as f64 + 1.0;
     let tris: Vec<Option<([DVec2; 3], [u32; 4])>> = (0..mesh.triangles.len())
         .into_par_iter()
@@ -91,21 +89,13 @@ pub fn gutter(surf: &Surface, mesh: &Mesh, links: &[[EdgeLink; 3]], look: &Looku
             (x1 >= x0 && y1 >= y0).then_some((t, [x0 as u32, x1 as u32, y0 as u32, y1 as u32]))
         })
         .collect();
-    let mut band_faces: Vec<Vec<u32>> = vec![Vec::new(); bands];
-    for (f, t) in tris.iter().enumerate() {
-        if let Some((_, [_, _, y0, y1])) = t {
-            for b in (*y0 / BAND)..=(*y1 / BAND) {
-                band_faces[b as usize].push(f as u32);
-            }
-        }
-    }
+    let band_faces = bands::bin(h, tris.iter().map(|t| t.map(|(_, [_, _, y0, y1])| (y0, y1))));
     let per_band: Vec<Vec<([u32; 2], [u32; CORNERS], [f32; CORNERS])>> = band_faces
         .par_iter()
         .enumerate()
         .map_init(Vec::new, |scratch, (b, faces)| {
-            let (r0, r1) = (b as u32 * BAND, ((b as u32 + 1) * BAND).min(h));
-            let rows = (r1 - r0) as usize;
-            let mut best: Vec<(f64, u32, [f64; 3])> = vec![(f64::INFINITY, u32::MAX, [0.0; 3]); rows * wu];
+            let (r0, r1) = bands::rows(b, h);
+            let mut best = bands::Nearest::new(r0, r1, w);
             for &f in faces {
                 let (t, [x0, x1, y0, y1]) = tris[f as usize].unwrap();
                 for y in y0.max(r0)..=y1.min(r1 - 1) {
@@ -115,24 +105,17 @@ pub fn gutter(surf: &Surface, mesh: &Mesh, links: &[[EdgeLink; 3]], look: &Looku
                             continue;
                         }
                         let (d2, bc) = closest(&t, DVec2::new(x as f64 + 0.5, y as f64 + 0.5));
-                        let slot = &mut best[(y - r0) as usize * wu + x as usize];
-                        if d2 < slot.0 {
-                            *slot = (d2, f, bc);
-                        }
+                        best.offer(x, y, d2, f, bc);
                     }
                 }
             }
             let mut out = Vec::new();
-            for (i, s) in best.iter().enumerate() {
-                if s.1 == u32::MAX {
-                    continue;
-                }
-                let (x, y) = ((i % wu) as u32, r0 + (i / wu) as u32);
-                let t = &tris[s.1 as usize].unwrap().0;
-                let q = t[0] * s.2[0] + t[1] * s.2[1] + t[2] * s.2[2];
+            for ([x, y], _, face, bc) in best.found() {
+                let t = &tris[face as usize].unwrap().0;
+                let q = t[0] * bc[0] + t[1] * bc[1] + t[2] * bc[2];
                 let off = DVec2::new(x as f64 + 0.5, y as f64 + 0.5) - q;
-                let start = SurfacePoint { face: s.1, bary: nudge(s.2) };
-                let Some(p) = texels::continue_past(surf, mesh, s.1 as usize, start, off, w, h, scratch) else { continue };
+                let start = SurfacePoint { face, bary: nudge(bc) };
+                let Some(p) = texels::continue_past(surf, mesh, face as usize, start, off, w, h, scratch) else { continue };
                 let Some(c) = look.bilinear(p) else { continue };
                 let mut idx = [0u32; CORNERS];
                 let mut wt = [0f32; CORNERS];

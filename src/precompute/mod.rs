@@ -16,6 +16,7 @@
 //! [`compute()`] runs the steps; its input is [`Params`] with the [`TangentRule`], its output
 //! [`Computed`] with per-level [`LevelStats`], each type in its own module.
 
+pub mod bands;
 pub mod cli;
 mod compute;
 mod computed;

@@ -22,6 +22,7 @@
 //! The texel's chart (for tap lookups) stays its home face's chart.
 
 use crate::mesh::disjoint::DisjointSets;
+use super::bands;
 use super::trace::{clamp_bary, Surface, SurfacePoint};
 use crate::error::{Error, Result};
 use crate::mesh::{raster, EdgeLink, Mesh};
@@ -116,8 +117,6 @@ pub fn continue_border(surf: &Surface, mesh: &Mesh, tex: &mut Texels, w: u32, h:
 
 /// How far a texel's surface point is nudged inside its triangle (barycentric floor).
 const NUDGE: f64 = 1e-6;
-/// Rows of pixels per rasterization band (the unit of parallel work).
-const BAND: u32 = 16;
 
 /// Pixel-space corners of face `f`.
 pub fn pixel_corners(mesh: &Mesh, f: usize, w: u32, h: u32) -> [DVec2; 3] {
@@ -218,8 +217,6 @@ pub fn closest(t: &[DVec2; 3], p: DVec2) -> (f64, [f64; 3]) {
 /// texel).
 pub fn rasterize(mesh: &Mesh, w: u32, h: u32) -> Result<Texels> {
     let nf = mesh.triangles.len();
-    let bands = h.div_ceil(BAND) as usize;
-    // Bin faces by band (sequential, in face order, so each band sees faces ascending).
     let tris: Vec<Option<([DVec2; 3], u32, u32, u32, u32)>> = (0..nf)
         .into_par_iter()
         .map(|f| {
@@ -228,22 +225,14 @@ pub fn rasterize(mesh: &Mesh, w: u32, h: u32) -> Result<Texels> {
             Some((t, x0, x1, y0, y1))
         })
         .collect();
-    let mut band_faces: Vec<Vec<u32>> = vec![Vec::new(); bands];
-    for (f, t) in tris.iter().enumerate() {
-        if let Some((_, _, _, y0, y1)) = t {
-            for b in (*y0 / BAND)..=(*y1 / BAND) {
-                band_faces[b as usize].push(f as u32);
-            }
-        }
-    }
+    let band_faces = bands::bin(h, tris.iter().map(|t| t.map(|(_, _, _, y0, y1)| (y0, y1))));
     let per_band: Vec<Vec<([u32; 2], SurfacePoint, u32, DVec2)>> = band_faces
         .par_iter()
         .enumerate()
         .map(|(b, faces)| {
-            let (r0, r1) = (b as u32 * BAND, ((b as u32 + 1) * BAND).min(h));
-            let rows = (r1 - r0) as usize;
+            let (r0, r1) = bands::rows(b, h);
             // Per pixel of the band: (squared distance of the centre to the face, face, bary).
-            let mut best: Vec<(f64, u32, [f64; 3])> = vec![(f64::INFINITY, u32::MAX, [0.0; 3]); rows * w as usize];
+            let mut best = bands::Nearest::new(r0, r1, w);
             for &f in faces {
                 let t = tris[f as usize].unwrap().0;
                 raster::for_each_used_texel_px(&t, w, h, r0..r1, |x, y| {
@@ -253,27 +242,21 @@ pub fn rasterize(mesh: &Mesh, w: u32, h: u32) -> Result<Texels> {
                         Some(_) => closest(&t, c),
                         None => return,
                     };
-                    let slot = &mut best[(y - r0) as usize * w as usize + x as usize];
-                    if d2 < slot.0 {
-                        *slot = (d2, f, bc);
-                    }
+                    best.offer(x, y, d2, f, bc);
                 });
             }
-            best.iter()
-                .enumerate()
-                .filter(|(_, s)| s.1 != u32::MAX)
-                .map(|(i, s)| {
-                    let (x, y) = ((i % w as usize) as u32, r0 + (i / w as usize) as u32);
-                    let bary = if s.0 == 0.0 { clamp_bary(s.2) } else { nudge(s.2) };
+            best.found()
+                .map(|([x, y], d2, f, bc)| {
+                    let bary = if d2 == 0.0 { clamp_bary(bc) } else { nudge(bc) };
                     // Offset of the centre from the closest point (zero inside the face).
-                    let off = if s.0 == 0.0 {
+                    let off = if d2 == 0.0 {
                         DVec2::ZERO
                     } else {
-                        let t = &tris[s.1 as usize].unwrap().0;
-                        let q = t[0] * s.2[0] + t[1] * s.2[1] + t[2] * s.2[2];
+                        let t = &tris[f as usize].unwrap().0;
+                        let q = t[0] * bc[0] + t[1] * bc[1] + t[2] * bc[2];
                         DVec2::new(x as f64 + 0.5, y as f64 + 0.5) - q
                     };
-                    ([x, y], SurfacePoint { face: s.1, bary }, s.1, off)
+                    ([x, y], SurfacePoint { face: f, bary }, f, off)
                 })
                 .collect()
         })
