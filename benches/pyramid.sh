@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # `make bench-pyramid`: coarse-to-fine synthesis against single-scale, measured in one run.
 #   quality/time: bunny at RES² (512), for each style (pebbles, starry_night): single-scale
-#                 SINGLE_STEPS (500) steps vs `--scales RES/4,RES/2,RES --steps PYRAMID_STEPS`
-#                 (400,150,100, the --pyramid preset): wall time and final loss at RES² (the same
-#                 loss: synth's final_loss is measured at the finest scale with the same exemplar),
-#                 as ratios; one render sheet of both textures per style (`render --compare`).
+#                 SINGLE_STEPS (500) steps vs the `--pyramid` preset (RES/4, RES/2, RES; or
+#                 `--pyramid --steps PYRAMID_STEPS` when that is set): wall time and final loss at
+#                 RES² (the same loss: synth's final_loss is measured at the finest scale with the
+#                 same exemplar), as ratios; one render sheet of both textures per style
+#                 (`render --compare`, rows: single, pyramid) in OUT_DIR/compare_<style>/sheet.png.
 #   per texel:    s/step per texel on the bunny at each of SPEED_RES (256 512 1024 2048),
 #                 SPEED_STEPS (3) steps each, ratios to the first.
 #   big:          bunny BIG_RES² (1024) with the pyramid preset: synth's total wall time (coarser
@@ -23,7 +24,7 @@ set -euo pipefail
 bin=$1 weights=$2 cache=$3 outdir=$4
 res=${RES:-512}
 single=${SINGLE_STEPS:-500}
-pyr=${PYRAMID_STEPS:-400,150,100}
+pyr=${PYRAMID_STEPS:-}  # empty: the preset's own steps
 styles=${STYLES:-pebbles.jpg starry_night.jpg}
 speed_res=${SPEED_RES:-256 512 1024 2048}
 speed_steps=${SPEED_STEPS:-3}
@@ -74,9 +75,9 @@ part_quality() {
         --quiet --out "$outdir/warm" --threads "$threads" > /dev/null
     for st in $styles; do
         name=${st%.*}
-        echo "bench-pyramid: $name at $res²: single $single steps, pyramid $r4,$r2,$res x $pyr" >&2
+        echo "bench-pyramid: $name at $res²: single $single steps, --pyramid $r4,$r2,$res x ${pyr:-preset}" >&2
         synth "single_$name" "$t" "$assets/styles/$st" --weights "$weights" --steps "$single" --out "$outdir/single_$name"
-        synth "pyramid_$name" "$t" "$assets/styles/$st" --weights "$weights" --scales "$r4,$r2,$res" --steps "$pyr" --out "$outdir/pyramid_$name"
+        synth "pyramid_$name" "$t" "$assets/styles/$st" --weights "$weights" --pyramid ${pyr:+--steps "$pyr"} --out "$outdir/pyramid_$name"
         "$bin/render" --compare "$outdir/single_$name" "$outdir/pyramid_$name" --views 4 --size 256 \
             --out "$outdir/compare_$name" > "$outdir/compare_$name.json" 2>/dev/null
     done
@@ -116,7 +117,7 @@ for n in sorted(k[len("single_"):] for k in runs if k.startswith("single_")):
     sc = "→".join(map(str, p["scales"]))
     print(f"| {n}: wall time, {sc} × {p['steps']} steps vs single {s['steps']} | {p['seconds']:.1f} s | {s['seconds']:.1f} s | {p['seconds']/s['seconds']:.2f}x |")
     print(f"| {n}: final loss at {p['scales'][-1]}² | {p['final_loss']:.4e} | {s['final_loss']:.4e} | {p['final_loss']/s['final_loss']:.2f}x |")
-    print(f"| {n}: render sheet | {out}/compare_{n}/ (rows: single, pyramid) | | |")
+    print(f"| {n}: render sheet | {out}/compare_{n}/sheet.png (rows: single, pyramid) | | |")
 speed = sorted((int(k[6:]), v) for k, v in runs.items() if k.startswith("speed_"))
 if speed:
     r0, v0 = speed[0]

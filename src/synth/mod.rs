@@ -287,6 +287,9 @@ fn fingerprint(opts: &Options, pre: &Precompute, layers: &[String], content: Opt
         k.bytes("scales", &r);
         let st: Vec<u8> = p.steps[..p.len() - 1].iter().flat_map(|s| (*s as u64).to_le_bytes()).collect();
         k.bytes("scale_steps", &st);
+        // The learning-rate rule across scales (pyramid.rs): a checkpoint of the earlier rule
+        // (scale i at lr/2^i) is another run, refused rather than continued on other rates.
+        k.str("scale_lr", "restart");
     }
     if let Some(x) = opts.style_texel_size {
         k.f64("style_texel_size", x);

@@ -6,13 +6,19 @@
 //!
 //! Learning-rate rule. A single-scale run keeps the reference schedule unchanged (`--lr`,
 //! halved after each of `--milestones`). In a run of several scales every scale restarts Adam
-//! (fresh moments: the texels it starts from are new variables) and the schedule: scale i
-//! (0 = coarsest) starts at `lr / 2^i`, because its starting texture is already a synthesis
-//! and a full-size first step would mostly add noise, and halves after each of `--milestones`
-//! counted in the scale's own steps. (The rule never looks at a scale's step count, so a run
-//! whose last scale is extended on `--resume` follows the same schedule as an uninterrupted
-//! one.) With the defaults and the `--pyramid` preset (400, 150, 100 steps): 0.1, 0.05 after
-//! 200 steps; 0.05; 0.025.
+//! (fresh moments: the texels it starts from are new variables) and the schedule at the full
+//! `--lr`, halving after each of `--milestones` counted in the scale's own steps. (The rule
+//! never looks at a scale's step count, so a run whose last scale is extended on `--resume`
+//! follows the same schedule as an uninterrupted one.) With the defaults and the `--pyramid`
+//! preset (150, 80, 120 steps) no milestone is reached: 0.1 throughout.
+//!
+//! Why (measured on the bunny at 256², pebbles, `docs/synth.md`): the finest scale, although
+//! it starts from a synthesis, is still far from converged after its ~120 steps, so its final
+//! loss is limited by how far it gets, not by Adam's noise at a high rate. The earlier rule
+//! (scale i at `lr / 2^i`, the finest at 0.025) ended 1.31x worse than 500 single-scale steps;
+//! with every scale at 0.1, 1.14x at the same steps; decaying each scale's rate to a quarter
+//! inside it ended in between. The hand-on costs a few steps (fresh moments make Adam's first
+//! steps ±lr on every texel: the loss doubles for 2-3 steps, then falls below its start).
 
 use super::transfer::Layout;
 use crate::cache::{self, Entry};
@@ -21,9 +27,13 @@ use crate::precompute::{self, stage::FILE_NAME, Params, Precompute};
 use std::path::{Path, PathBuf};
 
 /// The `--pyramid` preset: quarter, half and full resolution with these steps. Per texel a
-/// step costs about the same at every resolution, so the coarse scales cost 1/16 and 1/4 of a
-/// fine step: 400·1/16 + 150·1/4 + 100 ≈ 163 fine steps, a third of the 500 single-scale ones.
-pub const PRESET_STEPS: [usize; 3] = [400, 150, 100];
+/// step costs about the same at every resolution, and the coarser scales hold about 7 % and
+/// 26 % of the finest scale's texels (the bunny, 256² and 512²): 150·0.07 + 80·0.26 + 120 ≈ 151
+/// finest-scale steps, under a third of the 500 single-scale ones with room for the per-scale
+/// set-up. The coarsest scale flattens out after ~100 steps (its loss falls 1.3x from step 50
+/// to 150), so steps there buy little; the finest scale's loss is still falling at its end, so
+/// the budget goes there.
+pub const PRESET_STEPS: [usize; 3] = [150, 80, 120];
 
 /// The smallest resolution a scale may have.
 pub const MIN_RESOLUTION: u32 = 16;
@@ -107,8 +117,7 @@ impl Plan {
             return super::adam::scheduled_lr(lr, milestones, step);
         }
         let i = self.scale_of(step);
-        let local = step - self.start(i);
-        super::adam::scheduled_lr(lr * 0.5f64.powi(i as i32), milestones, local)
+        super::adam::scheduled_lr(lr, milestones, step - self.start(i))
     }
 }
 
@@ -226,10 +235,15 @@ mod tests {
         let ms = [200, 400];
         assert_eq!(p.lr(0.1, &ms, 0), 0.1);
         assert_eq!(p.lr(0.1, &ms, 200), 0.05);
-        assert_eq!(p.lr(0.1, &ms, 500), 0.05); // scale 1 restarts at lr/2
-        assert_eq!(p.lr(0.1, &ms, 500 + 199), 0.05);
-        assert_eq!(p.lr(0.1, &ms, 500 + 200), 0.025); // milestones in the scale's own steps
-        assert_eq!(p.lr(0.1, &ms, 750 + 80), 0.025);
+        assert_eq!(p.lr(0.1, &ms, 499), 0.025);
+        assert_eq!(p.lr(0.1, &ms, 500), 0.1); // scale 1 restarts at the full rate
+        assert_eq!(p.lr(0.1, &ms, 500 + 199), 0.1);
+        assert_eq!(p.lr(0.1, &ms, 500 + 200), 0.05); // milestones in the scale's own steps
+        assert_eq!(p.lr(0.1, &ms, 750), 0.1);
+        assert_eq!(p.lr(0.1, &ms, 750 + 80), 0.1);
+        // The preset with the default milestones: the full rate at every step.
+        let q = Plan::preset(512, None);
+        assert!((0..q.total()).all(|s| q.lr(0.1, &ms, s) == 0.1));
         // One scale: the reference schedule, untouched.
         let s = Plan::single(256, 500);
         assert_eq!((s.lr(0.1, &ms, 199), s.lr(0.1, &ms, 200), s.lr(0.1, &ms, 450)), (0.1, 0.05, 0.025));
