@@ -14,11 +14,12 @@
 //!
 //! Why (measured on the bunny at 256², pebbles, `docs/synth.md`): the finest scale, although
 //! it starts from a synthesis, is still far from converged after its ~120 steps, so its final
-//! loss is limited by how far it gets, not by Adam's noise at a high rate. The earlier rule
-//! (scale i at `lr / 2^i`, the finest at 0.025) ended 1.31x worse than 500 single-scale steps;
-//! with every scale at 0.1, 1.14x at the same steps; decaying each scale's rate to a quarter
-//! inside it ended in between. The hand-on costs a few steps (fresh moments make Adam's first
-//! steps ±lr on every texel: the loss doubles for 2-3 steps, then falls below its start).
+//! loss is limited by how far it gets, not by Adam's noise at a high rate. The earlier preset
+//! (400, 150, 100 steps, scale i at `lr / 2^i`, the finest at 0.025) ended 1.30x worse than 500
+//! single-scale steps; 150, 80, 120 steps with every scale at 0.1 end 1.13x worse, and with
+//! each scale's rate decayed to a quarter inside it 1.32-1.36x. The hand-on costs a few steps
+//! (fresh moments make Adam's first steps ±lr on every texel: the loss rises for 1-2 steps,
+//! then falls below its start).
 
 use super::transfer::Layout;
 use crate::cache::{self, Entry};
