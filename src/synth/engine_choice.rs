@@ -38,11 +38,10 @@ pub fn context(choice: EngineChoice, gpu_memory_mb: Option<f64>, progress: &dyn 
 /// what it needs and the budget), `auto` says why on the progress and keeps the CPU engine.
 pub fn fitting(choice: EngineChoice, ctx: Option<GpuContext>, net: &Network, largest: &SurfaceTables, progress: &dyn Progress) -> Result<Option<GpuContext>> {
     let Some(ctx) = ctx else { return Ok(None) };
-    let plan = crate::engine::gpu::plan::Plan::new(net, largest)?;
-    let fits = plan.check(&ctx.limits, &ctx.adapter_name()).and_then(|()| plan.check_budget(ctx.memory_budget, &ctx.adapter_name()));
-    match fits {
-        Ok(()) => Ok(Some(ctx)),
-        Err(e) if choice == EngineChoice::Auto => {
+    match GpuEngine::plan_for(&ctx, net, largest) {
+        Ok(_) => Ok(Some(ctx)),
+        // A plan that cannot be made at all (an internal error) is not a reason to fall back.
+        Err(e) if choice == EngineChoice::Auto && !matches!(e, Error::Internal(_)) => {
             progress.note(&format!("synth: GPU engine unavailable on {} ({e}); using the CPU engine", ctx.adapter_name()));
             Ok(None)
         }

@@ -185,13 +185,21 @@ fn preprocess_words(p: Preprocessing, len: usize) -> Vec<u32> {
 }
 
 impl GpuEngine {
+    /// The plan for `tables` on `ctx`, refused (an input error on `--engine` saying what it
+    /// needs) where it exceeds the adapter's limits or memory budget; nothing is allocated.
+    /// `new` starts with it, and synth asks it up front for the largest scale.
+    pub fn plan_for(ctx: &GpuContext, net: &Network, tables: &SurfaceTables) -> Result<Plan> {
+        let plan = Plan::new(net, tables)?;
+        plan.check(&ctx.limits, &ctx.adapter_name())?;
+        plan.check_budget(ctx.memory_budget, &ctx.adapter_name())?;
+        Ok(plan)
+    }
+
     /// Upload the tables and weights and record every pass of a step. Fails with an input
     /// error on `--engine` (saying how much memory it needs) when the plan does not fit the
     /// adapter, and with an internal error when the domain is too shallow for the network.
     pub fn new(ctx: &GpuContext, net: &Network, tables: &SurfaceTables) -> Result<GpuEngine> {
-        let plan = Plan::new(net, tables)?;
-        plan.check(&ctx.limits, &ctx.adapter_name())?;
-        plan.check_budget(ctx.memory_budget, &ctx.adapter_name())?;
+        let plan = Self::plan_for(ctx, net, tables)?;
         let ctx = ctx.clone();
         let oom = ctx.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let valid = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
