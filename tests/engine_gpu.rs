@@ -142,6 +142,18 @@ fn oversized_plan_is_split_or_refused_with_the_memory_it_needs() {
     }
 }
 
+/// The bits of everything a step computes on `gpu` for texels `x`: every Gram, the loss and
+/// its per-layer terms, the texel gradient, and three Adam steps' texels and losses.
+type StepBits = (Vec<Vec<u32>>, u64, Vec<u64>, Vec<u32>, Vec<f32>, Vec<f64>);
+fn step_bits(gpu: &mut GpuEngine, x: &[f32], targets: &[Gram]) -> StepBits {
+    let grams = gpu.grams(x).unwrap().iter().map(|g| g.data.iter().map(|v| v.to_bits()).collect()).collect();
+    let mut g = vec![0.0f32; x.len()];
+    let l = gpu.loss_grad(x, &Objective::style(targets), &mut g).unwrap();
+    let mut st = Checkpoint::fresh(x.to_vec(), String::new());
+    surftex::synth::gpu_loop::optimize(gpu, targets, &mut st, 3, 0.1, &[], 0, |_| Ok(())).unwrap();
+    (grams, l.total.to_bits(), l.per_layer.iter().map(|v| v.to_bits()).collect(), g.iter().map(|v| v.to_bits()).collect(), st.texels, st.losses)
+}
+
 /// With the engine's binding limit lowered (12 KiB), the tables, activations, gradients and
 /// texels of a 32² grid are split into several bindings each, and everything has the same
 /// bits as on the unsplit engine: Grams, loss, gradient and three Adam steps.
@@ -166,14 +178,7 @@ fn split_buffers_give_the_same_bits() {
     let mut cpu = CpuEngine::new(&net, Domain::Surface(t.clone())).unwrap();
     let targets = cpu.grams(&random_image(n, 31)).unwrap();
     let x = random_image(n, 32);
-    let bits = |gpu: &mut GpuEngine| {
-        let grams: Vec<Vec<u32>> = gpu.grams(&x).unwrap().iter().map(|g| g.data.iter().map(|v| v.to_bits()).collect()).collect();
-        let mut g = vec![0.0f32; n * 3];
-        let l = gpu.loss_grad(&x, &Objective::style(&targets), &mut g).unwrap();
-        let mut st = Checkpoint::fresh(x.clone(), String::new());
-        surftex::synth::gpu_loop::optimize(gpu, &targets, &mut st, 3, 0.1, &[], 0, |_| Ok(())).unwrap();
-        (grams, l.total.to_bits(), g.iter().map(|v| v.to_bits()).collect::<Vec<u32>>(), st.texels, st.losses)
-    };
+    let bits = |gpu: &mut GpuEngine| step_bits(gpu, &x, &targets);
     let whole = bits(&mut GpuEngine::new(&ctx, &net, &t).unwrap());
     let split = bits(&mut GpuEngine::new(&small, &net, &t).unwrap());
     assert!(whole == split, "the split engine differs from the unsplit one");
@@ -199,14 +204,7 @@ fn faster_paths_give_the_plain_paths_bits() {
     let mut cpu = CpuEngine::new(&net, Domain::Surface(t.clone())).unwrap();
     let targets = cpu.grams(&random_image(n, 41)).unwrap();
     let x = random_image(n, 42);
-    let bits = |gpu: &mut GpuEngine| {
-        let grams: Vec<Vec<u32>> = gpu.grams(&x).unwrap().iter().map(|g| g.data.iter().map(|v| v.to_bits()).collect()).collect();
-        let mut g = vec![0.0f32; n * 3];
-        let l = gpu.loss_grad(&x, &Objective::style(&targets), &mut g).unwrap();
-        let mut st = Checkpoint::fresh(x.clone(), String::new());
-        surftex::synth::gpu_loop::optimize(gpu, &targets, &mut st, 3, 0.1, &[], 0, |_| Ok(())).unwrap();
-        (grams, l.total.to_bits(), l.per_layer.iter().map(|v| v.to_bits()).collect::<Vec<u64>>(), g.iter().map(|v| v.to_bits()).collect::<Vec<u32>>(), st.texels, st.losses)
-    };
+    let bits = |gpu: &mut GpuEngine| step_bits(gpu, &x, &targets);
     let plain = ctx.clone().plain();
     assert_eq!(plain.paths(), "plain f32");
     let reference = bits(&mut GpuEngine::new(&plain, &net, &t).unwrap());
