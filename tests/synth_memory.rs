@@ -1,7 +1,8 @@
 //! Memory bounded by design: the engine's predicted activation peak is exactly what its buffers
-//! hold at most (whatever blocks are kept or recomputed), recomputing lowers it, a run under a
-//! tight limit recomputes blocks and writes the same bytes as an unbounded one, and `synth`
-//! refuses a run that cannot fit before writing anything, saying how much it needs.
+//! hold at most (whatever blocks are kept or recomputed, big buffers kept for reuse included),
+//! recomputing lowers it, a run under a tight limit recomputes blocks and writes the same bytes
+//! as an unbounded one, and `synth` refuses a run that cannot fit before writing anything,
+//! saying how much it needs.
 
 mod engine_util;
 mod synth_util;
@@ -17,16 +18,25 @@ fn predicted_activation_peak_is_the_engines_high_water_mark() {
     for layers in [LayerSet::All, LayerSet::Named(vec!["block2_conv1".into(), "block1_pool".into()])] {
         let net = Network::new(&vgg, &layers, "test").unwrap();
         let plans: [&[bool]; 5] = [&[], &[true; 5], &[false, true], &[true, false, true], &[false, false, false, true, true]];
-        for plan in plans {
+        // Big buffers (kept for reuse until the next big take): by default none at this size;
+        // with every buffer over 100 floats big, the kept ones must stay inside the peak too.
+        for (plan, big) in plans.iter().flat_map(|p| [(p, None), (p, Some(100))]) {
             let mut engine = CpuEngine::new(&net, Domain::Surface(tables.view())).unwrap();
             engine.set_recompute(plan);
+            if let Some(b) = big {
+                engine.set_big_buffer_floats(b);
+            }
             let n = engine.locations();
             let (x, t) = (random_image(n, 5), random_image(n, 6));
             let targets = engine.grams(&t).unwrap();
             let mut g = vec![0.0f32; n * 3];
-            engine.loss_grad(&x, &Objective::style(&targets), &mut g).unwrap();
-            assert_eq!(engine.high_water_floats(), engine.activation_peak_floats(), "plan {plan:?}");
-            assert!(engine.peak_bytes() >= engine.activation_peak_floats() * 4);
+            for _ in 0..2 {
+                engine.loss_grad(&x, &Objective::style(&targets), &mut g).unwrap();
+            }
+            let peak = engine.activation_peak_floats();
+            assert_eq!(engine.high_water_floats(), peak, "plan {plan:?}, big {big:?}");
+            assert!(engine.held_high_water_floats() <= peak, "plan {plan:?}, big {big:?}: {} held > {peak}", engine.held_high_water_floats());
+            assert!(engine.peak_bytes() >= peak * 4);
         }
     }
 }

@@ -29,6 +29,7 @@ fn tile_rows(k: usize) -> usize {
 
 /// Largest buffer the pool keeps (16 MB: every buffer at 256², only the small deep ones at
 /// 1024², where keeping the rest would hold the freed levels through the backward pass).
+/// Bigger ones are the engine's *big* buffers (see [`Buffers`]).
 const POOL_MAX_FLOATS: usize = 4 << 20;
 /// Above this many floats of first-block conv outputs (256 MB), the first block is recomputed
 /// in the backward pass by default (see [`CpuEngine::new`]): three more conv passes (conv1_2's
@@ -38,22 +39,55 @@ const RECOMPUTE_FIRST_BLOCK_FLOATS: usize = 64 << 20;
 
 /// Activation buffers kept across steps: every step needs the same sizes again, and reusing
 /// them saves the page faults and zeroing of fresh large allocations (~8% of a step).
-/// Also counts the floats handed out and not yet given back, and their high-water mark (what
-/// [`CpuEngine::peak_bytes`] predicts; checked by a test).
+/// Counts the floats handed out and not yet given back, the floats of the big buffers kept
+/// for reuse, and their high-water marks ([`Counts`]; what [`CpuEngine::peak_bytes`]
+/// predicts, checked by a test).
 ///
-/// Big buffers (over [`POOL_MAX_FLOATS`]) are kept only until the next big one is taken: that
-/// take reuses one of the same size if there is one (the backward pass gives back an
-/// activation and takes a gradient of the same shape right after, at every conv whose input
-/// and output widths agree) and frees every other, so the memory held is never more than the
-/// live floats plus the reused buffer's spare capacity (at most 1/16). The forward pass still
-/// takes fresh pages, most of the backward's buffers are reused: at 1024² a step's system time
-/// (page faults, kernel zeroing) fell by about 30%, its CPU time by ~9% (`benches/synth.rs
-/// scaling`, interleaved). Whatever is still kept is freed when a step ends
-/// ([`Buffers::release_big`]).
+/// Big buffers (over `big_above` floats, [`POOL_MAX_FLOATS`]) are kept only until the next
+/// big one is taken: that take reuses one of exactly its size if there is one (the backward
+/// pass gives back an activation and takes a gradient of the same shape right after, at every
+/// conv whose input and output widths agree) and frees every other *before* anything new is
+/// allocated, so the memory they hold is never more than the live floats at some earlier
+/// moment: never above the replayed peak. The forward pass still takes fresh pages, most of
+/// the backward's buffers are reused: at 1024² a step's system time (page faults, kernel
+/// zeroing) fell by about 30%, its CPU time by ~9% (`benches/synth.rs scaling`, interleaved).
+/// Whatever is still kept is freed when a step ends ([`Buffers::release_big`]). That a freed
+/// big buffer really leaves the process is [`map_big_allocations`]'s part.
+struct Buffers {
+    pool: Mutex<Pool>,
+    /// Buffers of more floats than this are big ([`POOL_MAX_FLOATS`]; lowered by tests).
+    big_above: usize,
+}
+
 #[derive(Default)]
-struct Buffers(Mutex<Vec<Vec<f32>>>, Mutex<(usize, usize)>, Mutex<Vec<Vec<f32>>>);
+struct Pool {
+    small: Vec<Vec<f32>>,
+    big: Vec<Vec<f32>>,
+    counts: Counts,
+}
+
+/// What [`Buffers`] holds, in floats.
+#[derive(Clone, Copy, Debug, Default)]
+struct Counts {
+    /// Handed out and not yet given back, and the most at once.
+    live: usize,
+    live_high: usize,
+    /// Capacity of the big buffers kept for reuse, and the most of `live + kept` at once: the
+    /// memory the big buffers really hold.
+    kept: usize,
+    held_high: usize,
+}
+
+impl Default for Buffers {
+    fn default() -> Self {
+        Buffers { pool: Mutex::default(), big_above: POOL_MAX_FLOATS }
+    }
+}
 
 impl Buffers {
+    fn lock(&self) -> std::sync::MutexGuard<'_, Pool> {
+        self.pool.lock().unwrap_or_else(|e| e.into_inner())
+    }
     /// A zeroed buffer of `len` floats, reusing the smallest pooled one that fits.
     fn take(&self, len: usize) -> Vec<f32> {
         let mut v = self.take_raw(len);
@@ -70,25 +104,29 @@ impl Buffers {
         v.resize(len, 0.0);
         v
     }
-    /// The smallest pooled buffer of capacity `len` or more (contents as left), else an empty
-    /// one; counted as handed out.
+    /// A pooled buffer of capacity `len` or more (contents as left; a big one of exactly
+    /// `len`), else an empty one; counted as handed out.
     fn take_raw(&self, len: usize) -> Vec<f32> {
-        {
-            let mut c = self.1.lock().unwrap_or_else(|e| e.into_inner());
-            c.0 += len;
-            c.1 = c.1.max(c.0);
-        }
-        if len > POOL_MAX_FLOATS {
-            let mut big = self.2.lock().unwrap_or_else(|e| e.into_inner());
-            let fits = (0..big.len()).find(|&i| (len..=len + len / 16).contains(&big[i].capacity()));
-            let v = fits.map(|i| big.swap_remove(i));
-            big.clear();
+        let mut p = self.lock();
+        let c = &mut p.counts;
+        c.live += len;
+        c.live_high = c.live_high.max(c.live);
+        if len > self.big_above {
+            let fits = p.big.iter().position(|v| v.capacity() == len);
+            let v = fits.map(|i| p.big.swap_remove(i));
+            // Every other kept one goes before a new one is allocated.
+            p.big.clear();
+            let c = &mut p.counts;
+            c.kept = 0;
+            c.held_high = c.held_high.max(c.live);
+            drop(p);
             return v.unwrap_or_else(|| Vec::with_capacity(len));
         }
-        let mut pool = self.0.lock().unwrap_or_else(|e| e.into_inner());
-        let best = (0..pool.len()).filter(|&i| pool[i].capacity() >= len).min_by_key(|&i| pool[i].capacity());
+        let c = &mut p.counts;
+        c.held_high = c.held_high.max(c.live + c.kept);
+        let best = (0..p.small.len()).filter(|&i| p.small[i].capacity() >= len).min_by_key(|&i| p.small[i].capacity());
         match best {
-            Some(i) => pool.swap_remove(i),
+            Some(i) => p.small.swap_remove(i),
             None => Vec::with_capacity(len),
         }
     }
@@ -96,20 +134,48 @@ impl Buffers {
     /// the memory of levels already done is really freed (the peak at high resolutions matters
     /// more than their page faults).
     fn give(&self, v: Vec<f32>) {
-        {
-            let mut c = self.1.lock().unwrap_or_else(|e| e.into_inner());
-            c.0 = c.0.saturating_sub(v.len());
-        }
-        if v.capacity() <= POOL_MAX_FLOATS {
-            self.0.lock().unwrap_or_else(|e| e.into_inner()).push(v);
+        let mut p = self.lock();
+        p.counts.live = p.counts.live.saturating_sub(v.len());
+        if v.capacity() <= self.big_above {
+            p.small.push(v);
         } else {
-            self.2.lock().unwrap_or_else(|e| e.into_inner()).push(v);
+            p.counts.kept += v.capacity();
+            p.big.push(v);
+            let c = &mut p.counts;
+            c.held_high = c.held_high.max(c.live + c.kept);
         }
     }
     /// Free the big buffers kept for reuse (at the end of a step).
     fn release_big(&self) {
-        self.2.lock().unwrap_or_else(|e| e.into_inner()).clear();
+        let mut p = self.lock();
+        p.big.clear();
+        p.counts.kept = 0;
     }
+    fn counts(&self) -> Counts {
+        self.lock().counts
+    }
+}
+
+/// Make every allocation over `bytes` a mapping of its own, unmapped when freed (glibc's
+/// malloc; other allocators need nothing). By default glibc raises that threshold to the size
+/// of each mapped block up to 32 MiB that is freed, and blocks under it then come from the
+/// heap, where a freed one stays resident: the engine's big buffers of 16–32 MiB (levels 3–4
+/// at 2048²) then outlived their [`Buffers::give`] and a different-sized big take allocated
+/// beside them, 83 MiB over the live floats at the 2048² peak (4,005 vs 3,922 MiB without
+/// the big-buffer reuse, traced take by take). With a fixed threshold the buffers' memory is
+/// what [`Buffers`] counts. Process-wide (malloc has one setting); set to the same value by
+/// every engine.
+fn map_big_allocations(bytes: usize) {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        let bytes = bytes.min(i32::MAX as usize) as libc::c_int;
+        // SAFETY: mallopt only changes a malloc parameter; it takes the allocator's own lock.
+        unsafe {
+            libc::mallopt(libc::M_MMAP_THRESHOLD, bytes);
+        }
+    }
+    #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+    let _ = bytes;
 }
 
 /// Gather tiles kept across convs and steps. A rayon `for_each_init` makes a fresh scratch
@@ -176,6 +242,7 @@ impl<'a> CpuEngine<'a> {
                 net.levels_needed()
             )));
         }
+        map_big_allocations(POOL_MAX_FLOATS * std::mem::size_of::<f32>());
         let mut e = CpuEngine { net, domain, buffers: Buffers::default(), tiles: Tiles::default(), recompute: Vec::new() };
         e.recompute = (0..e.blocks().len()).map(|b| b == 0 && e.block_floats(b) > RECOMPUTE_FIRST_BLOCK_FLOATS).collect();
         Ok(e)
@@ -279,7 +346,7 @@ impl<'a> CpuEngine<'a> {
             .unwrap_or(0)
             * rayon::current_num_threads();
         // Recycled buffers: at most one of each small size.
-        let small: usize = (0..depth).flat_map(|i| [size(i), input_of(i)]).filter(|&f| f <= POOL_MAX_FLOATS).sum();
+        let small: usize = (0..depth).flat_map(|i| [size(i), input_of(i)]).filter(|&f| f <= self.buffers.big_above).sum();
         (peak + tile + small) * std::mem::size_of::<f32>()
     }
 
@@ -347,7 +414,22 @@ impl<'a> CpuEngine<'a> {
     /// The most floats the engine's buffers have held at once so far (for tests of
     /// [`CpuEngine::activation_peak_floats`]).
     pub fn high_water_floats(&self) -> usize {
-        self.buffers.1.lock().unwrap_or_else(|e| e.into_inner()).1
+        self.buffers.counts().live_high
+    }
+
+    /// The most floats the engine's buffers have held at once so far, the big ones kept for
+    /// reuse included: never above [`CpuEngine::activation_peak_floats`] (tested), so the kept
+    /// buffers stay inside [`CpuEngine::peak_bytes`].
+    pub fn held_high_water_floats(&self) -> usize {
+        self.buffers.counts().held_high
+    }
+
+    /// Treat buffers of more than `floats` floats as big (kept only until the next big take,
+    /// see [`CpuEngine::held_high_water_floats`]); the default is 4 Mi floats. For tests, which
+    /// reach the big-buffer path only at small domains this way.
+    #[doc(hidden)]
+    pub fn set_big_buffer_floats(&mut self, floats: usize) {
+        self.buffers.big_above = floats;
     }
 
     /// Every stage's output (`count × channels` of its level) up to the deepest chosen layer,
@@ -587,7 +669,7 @@ mod tests {
     use super::*;
 
     fn kept_big(b: &Buffers) -> usize {
-        b.2.lock().unwrap().len()
+        b.lock().big.len()
     }
 
     #[test]
@@ -601,9 +683,11 @@ mod tests {
         b.give(a);
         b.give(c);
         assert_eq!(kept_big(&b), 2);
-        let w = b.take(2 * n - 16);
-        assert_eq!(w.capacity(), 2 * n, "the 2n buffer reused (within 1/16)");
+        assert_eq!(b.counts().kept, 5 * n);
+        let w = b.take(2 * n);
+        assert_eq!(w.capacity(), 2 * n, "the 2n buffer reused");
         assert_eq!(kept_big(&b), 0, "every other big buffer freed by a big take");
+        assert_eq!(b.counts().kept, 0);
         b.give(w);
         // The same size: the same allocation, zeroed by `take`.
         let mut v = b.take(n);
@@ -614,18 +698,21 @@ mod tests {
         assert_eq!(v.as_ptr(), at);
         assert!(v.iter().all(|&x| x == 0.0));
         b.give(v);
-        // More than 1/16 too big: a fresh buffer of the size asked for, the kept one freed.
-        let m = n - n / 8;
+        // Any other size: a fresh buffer of the size asked for, the kept one freed.
+        let m = n - 16;
         let u = b.take_overwritten(m);
         assert_eq!((u.capacity(), kept_big(&b)), (m, 0));
         b.give(u);
         assert_eq!(kept_big(&b), 1);
         b.release_big();
-        assert_eq!(kept_big(&b), 0);
+        assert_eq!((kept_big(&b), b.counts().kept), (0, 0));
         // Small buffers stay pooled across steps.
         b.give(b.take(16));
         b.release_big();
-        assert_eq!(b.0.lock().unwrap().len(), 1);
-        assert_eq!(b.1.lock().unwrap().0, 0, "every float given back");
+        assert_eq!(b.lock().small.len(), 1);
+        let c = b.counts();
+        assert_eq!(c.live, 0, "every float given back");
+        // Held at most: the 2n and 3n buffers live at once (kept ones never add to a peak).
+        assert_eq!((c.live_high, c.held_high), (5 * n, 5 * n));
     }
 }
