@@ -82,6 +82,20 @@ fn grid_gradient_matches_finite_differences() {
     fd_check(&mut engine, &x, &t);
 }
 
+/// A first block at least as wide as its taps' products (27 channels or more, as VGG's 64)
+/// makes the first conv's input gradient taps first (per-tap products of the output gradient,
+/// then their transposed gather): exact on the surface (bilinear level 0) and on the grid.
+#[test]
+fn taps_first_input_gradient_matches_finite_differences() {
+    let vgg = random_vgg([28, 8, 8, 10, 10], 21);
+    let net = Network::new(&vgg, &LayerSet::All, "test").unwrap();
+    let tables = random_tables(&[300, 120, 50, 20, 8, 3], 22);
+    let mut surface = CpuEngine::new(&net, Domain::Surface(tables.view())).unwrap();
+    fd_check(&mut surface, &random_image(300, 23), &random_image(300, 24));
+    let mut grid = CpuEngine::new(&net, Domain::Grid { width: 35, height: 33 }).unwrap();
+    fd_check(&mut grid, &random_image(35 * 33, 25), &random_image(35 * 33, 26));
+}
+
 /// Naive zero-padded 3×3 conv + ReLU on an NHWC-like `h×w×c` image.
 fn naive_conv(x: &[f32], w: usize, h: usize, l: &surftex::weights::ConvLayer) -> Vec<f32> {
     let (ci, co) = (l.in_channels, l.out_channels);

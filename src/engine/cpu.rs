@@ -309,6 +309,15 @@ impl<'a> CpuEngine<'a> {
         self.peak_bytes() <= budget
     }
 
+    /// Floats of the taps' products [`CpuEngine::conv_backward_taps`] holds for stage `i` (0
+    /// where it is not a conv computed taps first).
+    fn taps_first_floats(&self, i: usize) -> usize {
+        match &self.net.stages[i] {
+            Stage::Conv { level, conv } if taps_first(conv) => self.domain.count(*level) * TAPS * conv.cin,
+            _ => 0,
+        }
+    }
+
     /// The block (index into [`CpuEngine::blocks`]) stage `i` is a *recomputed conv* of.
     fn dropped_block_of(&self, i: usize) -> Option<(usize, usize)> {
         self.blocks().into_iter().zip(&self.recompute).find(|((s, p), &r)| r && (*s..*p).contains(&i)).map(|(b, _)| b)
@@ -346,7 +355,8 @@ impl<'a> CpuEngine<'a> {
             .unwrap_or(0)
             * rayon::current_num_threads();
         // Recycled buffers: at most one of each small size.
-        let small: usize = (0..depth).flat_map(|i| [size(i), input_of(i)]).filter(|&f| f <= self.buffers.big_above).sum();
+        let small: usize =
+            (0..depth).flat_map(|i| [size(i), input_of(i), self.taps_first_floats(i)]).filter(|&f| f <= self.buffers.big_above).sum();
         (peak + tile + small) * std::mem::size_of::<f32>()
     }
 
@@ -405,7 +415,11 @@ impl<'a> CpuEngine<'a> {
                     kept[i - 1] = true;
                 }
             }
+            // The first conv's taps' products, held while its input gradient is made.
+            let prod = self.taps_first_floats(i);
+            take(&mut live, prod);
             take(&mut live, input_of(i)); // the gradient below
+            live -= prod;
             live -= size(i); // this stage's gradient
         }
         peak
@@ -546,6 +560,9 @@ impl<'a> CpuEngine<'a> {
     /// d/d(input) of a conv layer from `dz` = d/d(pre-activation) (`n × cout`).
     fn conv_backward(&self, level: usize, dz: &[f32], conv: &PackedConv) -> Vec<f32> {
         let (cin, cout) = (conv.cin, conv.cout);
+        if taps_first(conv) {
+            return self.conv_backward_taps(level, dz, conv);
+        }
         let n = self.domain.count(level);
         let k = TAPS * cout;
         let rows = tile_rows(k);
@@ -559,7 +576,52 @@ impl<'a> CpuEngine<'a> {
         });
         dx
     }
+
+    /// [`CpuEngine::conv_backward`] for a conv whose taps' products are narrower than its output
+    /// ([`taps_first`]: the first conv, 3 input channels): first every target's gradient times
+    /// each tap's weights (`n × TAPS·cin`, one GEMM per row tile), then the transposed gather of
+    /// those products ([`Domain::gather_backward_taps`]), which is the input gradient itself.
+    /// The gather moves `cin` floats per slot instead of `cout` (3 instead of 64, 4 bilinear
+    /// corners per tap at level 0), and the GEMM is 27 columns wide instead of 3. Row tiles
+    /// and slot order depend only on the shapes: the same bits whatever the thread count.
+    fn conv_backward_taps(&self, level: usize, dz: &[f32], conv: &PackedConv) -> Vec<f32> {
+        let (cin, cout) = (conv.cin, conv.cout);
+        let n = self.domain.count(level);
+        let kt = TAPS * cin;
+        // `cout × TAPS·cin`: row o, column t·cin + i = w[o, i, t] (the backward layout's rows
+        // t·cout + o, column i).
+        let mut w = vec![0.0f32; cout * kt];
+        for t in 0..TAPS {
+            for o in 0..cout {
+                let src = &conv.backward[(t * cout + o) * cin..(t * cout + o + 1) * cin];
+                w[o * kt + t * cin..o * kt + (t + 1) * cin].copy_from_slice(src);
+            }
+        }
+        let rows = TAPS_FIRST_ROWS;
+        let blocks = col_blocks(n.div_ceil(rows), kt);
+        let mut prod = self.buffers.take_overwritten(n * kt);
+        prod.par_chunks_mut(rows * kt).zip(dz[..n * cout].par_chunks(rows * cout)).for_each(|(pc, dc)| {
+            matmul_col_blocks(dc.len() / cout, kt, cout, dc, &w, pc, false, blocks);
+        });
+        let mut dx = self.buffers.take_overwritten(n * cin);
+        dx.par_chunks_mut(rows * cin).enumerate().for_each(|(ti, dc)| {
+            self.domain.gather_backward_taps(level, &prod, cin, ti * rows, dc);
+        });
+        self.buffers.give(prod);
+        dx
+    }
 }
+
+/// Rows per task of [`CpuEngine::conv_backward_taps`] (both its GEMM and its gather).
+const TAPS_FIRST_ROWS: usize = 1024;
+
+/// Whether a conv's input gradient is computed taps first ([`CpuEngine::conv_backward_taps`]):
+/// when its taps' products (`TAPS·cin` floats per location) are no wider than its output
+/// gradient (`cout`), so the extra buffer is no bigger than the gradient beside it.
+fn taps_first(conv: &PackedConv) -> bool {
+    TAPS * conv.cin <= conv.cout
+}
+
 
 impl Engine for CpuEngine<'_> {
     fn locations(&self) -> usize {

@@ -170,6 +170,58 @@ impl Domain<'_> {
         }
     }
 
+    /// The transposed gather of per-tap products, for a conv whose input is narrower than its
+    /// taps' products are wide: for sources `r0..` (`out` is `rows × c`), row `r` is the sum,
+    /// over every (target, tap t, corner) whose forward neighbourhood reads the source, in slot
+    /// order, of the corner's weight times `t_prod[target, t·c..(t+1)·c]`, where `t_prod`
+    /// (`count × TAPS·c`) holds each target's gradient already multiplied by tap t's weights.
+    /// That is the conv's input gradient itself, with `c` floats moved per slot instead of the
+    /// output's channels (see `CpuEngine::conv_backward_taps`).
+    pub fn gather_backward_taps(&self, level: usize, t_prod: &[f32], c: usize, r0: usize, out: &mut [f32]) {
+        let rows = out.len() / c;
+        let kt = TAPS * c;
+        match self {
+            Domain::Surface(t) => {
+                let lv = &t.levels[level];
+                let k = lv.corners;
+                for r in 0..rows {
+                    let s = r0 + r;
+                    let orow = &mut out[r * c..(r + 1) * c];
+                    orow.fill(0.0);
+                    for &slot in &lv.back_slots[lv.back_offsets[s] as usize..lv.back_offsets[s + 1] as usize] {
+                        let slot = slot as usize;
+                        let (target, tap) = (slot / (TAPS * k), (slot / k) % TAPS);
+                        let src = &t_prod[target * kt + tap * c..target * kt + (tap + 1) * c];
+                        let wt = lv.tap_weight.map_or(1.0, |w| w[slot]);
+                        for (d, v) in orow.iter_mut().zip(src) {
+                            *d += wt * v;
+                        }
+                    }
+                }
+            }
+            Domain::Grid { .. } => {
+                let (w, h) = self.grid_size(level);
+                for r in 0..rows {
+                    let i = r0 + r;
+                    let (px, py) = ((i % w) as isize, (i / w) as isize);
+                    let orow = &mut out[r * c..(r + 1) * c];
+                    orow.fill(0.0);
+                    for tap in 0..TAPS {
+                        // Target q reads p at tap (dy, dx) when q + (dx, dy) = p.
+                        let (dy, dx) = (tap as isize / 3 - 1, tap as isize % 3 - 1);
+                        let (qx, qy) = (px - dx, py - dy);
+                        if qx >= 0 && qy >= 0 && (qx as usize) < w && (qy as usize) < h {
+                            let q = qy as usize * w + qx as usize;
+                            for (d, v) in orow.iter_mut().zip(&t_prod[q * kt + tap * c..q * kt + (tap + 1) * c]) {
+                                *d += v;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+
     /// Average pooling from `level` to `level + 1`: `y` is `count(level+1) × c`.
     pub fn pool_forward(&self, level: usize, x: &[f32], c: usize, y: &mut [f32]) {
         use rayon::prelude::*;
