@@ -48,9 +48,10 @@ const RECOMPUTE_FIRST_BLOCK_FLOATS: usize = 64 << 20;
 /// pass gives back an activation and takes a gradient of the same shape right after, at every
 /// conv whose input and output widths agree) and frees every other *before* anything new is
 /// allocated, so the memory they hold is never more than the live floats at some earlier
-/// moment: never above the replayed peak. The forward pass still takes fresh pages, most of
-/// the backward's buffers are reused: at 1024² a step's system time (page faults, kernel
-/// zeroing) fell by about 30%, its CPU time by ~9% (`benches/synth.rs scaling`, interleaved).
+/// moment, and a small take that would lift them over the replayed peak frees the kept ones
+/// first. The forward pass still takes fresh pages, most of the backward's buffers are reused:
+/// at 1024² a step's system time (page faults, kernel zeroing) fell by about 30%, its CPU time
+/// by ~9% (`benches/synth.rs scaling`, interleaved).
 /// Whatever is still kept is freed when a step ends ([`Buffers::release_big`]). That a freed
 /// big buffer really leaves the process is [`map_big_allocations`]'s part.
 struct Buffers {
@@ -64,6 +65,9 @@ struct Pool {
     small: Vec<Vec<f32>>,
     big: Vec<Vec<f32>>,
     counts: Counts,
+    /// The plan's peak ([`CpuEngine::activation_peak_floats`], set before each pass): a small
+    /// take that would lift `live + kept` over it frees the kept big buffers first.
+    limit: usize,
 }
 
 /// What [`Buffers`] holds, in floats.
@@ -122,6 +126,10 @@ impl Buffers {
             drop(p);
             return v.unwrap_or_else(|| Vec::with_capacity(len));
         }
+        if p.counts.live + p.counts.kept > p.limit {
+            p.big.clear();
+            p.counts.kept = 0;
+        }
         let c = &mut p.counts;
         c.held_high = c.held_high.max(c.live + c.kept);
         let best = (0..p.small.len()).filter(|&i| p.small[i].capacity() >= len).min_by_key(|&i| p.small[i].capacity());
@@ -150,6 +158,10 @@ impl Buffers {
         let mut p = self.lock();
         p.big.clear();
         p.counts.kept = 0;
+    }
+    /// The most floats the kept big buffers may lift the held ones to (see [`Pool::limit`]).
+    fn set_limit(&self, floats: usize) {
+        self.lock().limit = floats;
     }
     fn counts(&self) -> Counts {
         self.lock().counts
@@ -475,6 +487,7 @@ impl<'a> CpuEngine<'a> {
         if rgb.len() != n0 * 3 {
             return Err(Error::Internal(format!("input has {} values, domain needs {}", rgb.len(), n0 * 3)));
         }
+        self.buffers.set_limit(self.activation_peak_floats());
         let mut x = self.buffers.take_overwritten(n0 * 3);
         preprocess(self.net.preprocessing, rgb, &mut x);
         let mut acts: Vec<Vec<f32>> = Vec::new();
