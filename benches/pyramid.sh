@@ -6,6 +6,9 @@
 #                 RES² (the same loss: synth's final_loss is measured at the finest scale with the
 #                 same exemplar), as ratios; one render sheet of both textures per style
 #                 (`render --compare`, rows: single, pyramid) in OUT_DIR/compare_<style>/sheet.png.
+#                 CPU seconds beside wall time (on a loaded machine the fair measure at
+#                 THREADS=1); PAIR=1 runs each style's two runs side by side, so both see the
+#                 same load (the figure's form: `make bench-pyramid PARTS=quality THREADS=1 PAIR=1`).
 #   per texel:    s/step per texel on the bunny at each of SPEED_RES (256 512 1024 2048),
 #                 SPEED_STEPS (3) steps each, ratios to the first.
 #   big:          bunny BIG_RES² (1024) with the pyramid preset: synth's total wall time (coarser
@@ -34,6 +37,7 @@ huge_steps=${HUGE_STEPS:-2}
 huge_limit=${HUGE_LIMIT:-3400}
 unwrap_res=${UNWRAP_RES:-1024}
 threads=${THREADS:-$(nproc)}
+pair=${PAIR:-}  # non-empty: each style's single-scale and pyramid runs side by side
 parts=" ${PARTS:-quality speed big huge} "
 assets=${ASSETS:-../shared/assets}
 mesh=$assets/meshes/stanford-bunny.obj
@@ -59,9 +63,11 @@ import json, resource, subprocess, sys, time
 t = time.time()
 r = subprocess.run(sys.argv[2:], check=True, stdout=subprocess.PIPE)
 j = json.loads(r.stdout)
+ru = resource.getrusage(resource.RUSAGE_CHILDREN)
 j["name"] = sys.argv[1]
 j["wall"] = time.time() - t
-j["rss_mb"] = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
+j["cpu_s"] = ru.ru_utime + ru.ru_stime  # the one child's user + system seconds
+j["rss_mb"] = ru.ru_maxrss / 1024.0
 print(json.dumps(j))
 PY
 }
@@ -76,8 +82,15 @@ part_quality() {
     for st in $styles; do
         name=${st%.*}
         echo "bench-pyramid: $name at $res²: single $single steps, --pyramid $r4,$r2,$res x ${pyr:-preset}" >&2
-        synth "single_$name" "$t" "$assets/styles/$st" --weights "$weights" --steps "$single" --out "$outdir/single_$name"
-        synth "pyramid_$name" "$t" "$assets/styles/$st" --weights "$weights" --pyramid ${pyr:+--steps "$pyr"} --out "$outdir/pyramid_$name"
+        if [ -n "$pair" ]; then
+            # Side by side: both runs see the same load (at THREADS=1 each takes one core).
+            synth "single_$name" "$t" "$assets/styles/$st" --weights "$weights" --steps "$single" --out "$outdir/single_$name" &
+            synth "pyramid_$name" "$t" "$assets/styles/$st" --weights "$weights" --pyramid ${pyr:+--steps "$pyr"} --out "$outdir/pyramid_$name" &
+            wait
+        else
+            synth "single_$name" "$t" "$assets/styles/$st" --weights "$weights" --steps "$single" --out "$outdir/single_$name"
+            synth "pyramid_$name" "$t" "$assets/styles/$st" --weights "$weights" --pyramid ${pyr:+--steps "$pyr"} --out "$outdir/pyramid_$name"
+        fi
         "$bin/render" --compare "$outdir/single_$name" "$outdir/pyramid_$name" --views 4 --size 256 \
             --out "$outdir/compare_$name" > "$outdir/compare_$name.json" 2>/dev/null
     done
@@ -116,6 +129,7 @@ for n in sorted(k[len("single_"):] for k in runs if k.startswith("single_")):
     s, p = runs[f"single_{n}"], runs[f"pyramid_{n}"]
     sc = "→".join(map(str, p["scales"]))
     print(f"| {n}: wall time, {sc} × {p['steps']} steps vs single {s['steps']} | {p['seconds']:.1f} s | {s['seconds']:.1f} s | {p['seconds']/s['seconds']:.2f}x |")
+    print(f"| {n}: CPU seconds (user + system) | {p['cpu_s']:.1f} s | {s['cpu_s']:.1f} s | {p['cpu_s']/s['cpu_s']:.2f}x |")
     print(f"| {n}: final loss at {p['scales'][-1]}² | {p['final_loss']:.4e} | {s['final_loss']:.4e} | {p['final_loss']/s['final_loss']:.2f}x |")
     print(f"| {n}: render sheet | {out}/compare_{n}/sheet.png (rows: single, pyramid) | | |")
 speed = sorted((int(k[6:]), v) for k, v in runs.items() if k.startswith("speed_"))
