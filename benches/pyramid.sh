@@ -85,8 +85,11 @@ part_quality() {
         if [ -n "$pair" ]; then
             # Side by side: both runs see the same load (at THREADS=1 each takes one core).
             synth "single_$name" "$t" "$assets/styles/$st" --weights "$weights" --steps "$single" --out "$outdir/single_$name" &
+            a=$!
             synth "pyramid_$name" "$t" "$assets/styles/$st" --weights "$weights" --pyramid ${pyr:+--steps "$pyr"} --out "$outdir/pyramid_$name" &
-            wait
+            b=$!
+            wait "$a"
+            wait "$b"
         else
             synth "single_$name" "$t" "$assets/styles/$st" --weights "$weights" --steps "$single" --out "$outdir/single_$name"
             synth "pyramid_$name" "$t" "$assets/styles/$st" --weights "$weights" --pyramid ${pyr:+--steps "$pyr"} --out "$outdir/pyramid_$name"
