@@ -19,7 +19,10 @@
 //! single-scale steps; 150, 80, 120 steps with every scale at 0.1 end 1.13x worse, and with
 //! each scale's rate decayed to a quarter inside it 1.32-1.36x. The hand-on costs a few steps
 //! (fresh moments make Adam's first steps ±lr on every texel: the loss rises for 1-2 steps,
-//! then falls below its start).
+//! then falls below its start). At 512² (docs/synth.md, the figure's size) the rule is not
+//! safe to the end: starry_night's finest scale, at the full rate with nothing decaying it,
+//! spiked 25x at its step ~92 and had not recovered when the run ended (1.55x the single-scale
+//! loss; pebbles 1.09x), so a late decay of the finest scale is the next thing to measure.
 
 use super::transfer::Layout;
 use crate::cache::{self, Entry};
