@@ -7,6 +7,8 @@
 #    the touched texels (the packer's stricter touch rule, `packing.covered_texels`), which is
 #    what `utilization` counted before issue 15;
 #  - overlap texels between charts (must be 0) as checked by unwrap's own rasterization;
+#  - faces whose texel footprint is 4 or more (report.distortion.footprint) and the charts the
+#    stretch bound added (scale_split_charts; before/after: `make bench-unwrap-stretch`);
 #  - the bunny's unwrap time (whole command) and the share of it spent inside xatlas, next to
 #    the paper's 37 s of xatlas for the same mesh (their machine) as a ratio.
 set -euo pipefail
@@ -29,11 +31,11 @@ for line in open(sys.argv[1]):
     j = json.loads(js)
     r = json.load(open(j["report"]))
     rows.append((name, float(wall), j, r))
-print(f"{'mesh':16} {'faces':>7} {'charts':>6} {'util@1024²':>10} {'touched':>8} {'overlap':>7} {'area dist':>9} {'angle dist':>10} {'seconds':>8}")
+print(f"{'mesh':16} {'faces':>7} {'charts':>6} {'util@1024²':>10} {'touched':>8} {'overlap':>7} {'area dist':>9} {'angle dist':>10} {'fp>=4':>6} {'cut':>4} {'seconds':>8}")
 for name, wall, j, r in rows:
     d = r["distortion"]
     print(f"{name:16} {j['faces']:7d} {j['charts']:6d} {100*j['utilization']:9.1f}% {100*r['packing']['covered_texels']/1024**2:7.1f}% {r['packing']['overlap_texels']:7d} "
-          f"{d['area']['mean']:9.3f} {d['angle']['mean']:10.3f} {wall:8.2f}")
+          f"{d['area']['mean']:9.3f} {d['angle']['mean']:10.3f} {d['footprint']['faces_over_4']:6d} {r['scale_split_charts']:4d} {wall:8.2f}")
 med = statistics.median(j["utilization"] for _, _, j, _ in rows)
 tmed = statistics.median(r["packing"]["covered_texels"] / 1024**2 for _, _, _, r in rows)
 print(f"median touched (the touch rule, utilization before issue 15) {100*tmed:.1f}%: used/touched {med/tmed:.4f}")

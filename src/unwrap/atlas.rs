@@ -38,6 +38,9 @@ pub struct Packed {
     pub unassigned_faces: usize,
     /// Faces split off their xatlas chart because their parameterization folded over it.
     pub folded_faces: usize,
+    /// Charts added by cutting charts whose scale varied more than
+    /// [`super::stretch::MAX_SCALE_RATIO`] ([`super::stretch`]).
+    pub scale_split_charts: usize,
     /// Seconds inside xatlas (charts, parameterization and its quick packing).
     pub seconds_xatlas: f64,
     /// Seconds packing (our packer).
@@ -195,8 +198,15 @@ pub fn pack(mesh: &Mesh, params: PackParams) -> Result<Packed> {
     Ok(packed)
 }
 
-/// Pack charts that xatlas made (see [`xatlas_charts`]) for `params`.
+/// Pack charts that xatlas made (see [`xatlas_charts`]) for `params`, each cut to keep its
+/// scale within [`super::stretch::MAX_SCALE_RATIO`].
 pub fn pack_charts(mesh: &Mesh, xc: &XatlasCharts, params: PackParams) -> Result<Packed> {
+    pack_charts_with(mesh, xc, params, super::stretch::MAX_SCALE_RATIO)
+}
+
+/// [`pack_charts`] with another bound on the scale ratio inside a chart (infinite: charts are
+/// not cut, unwrap before format 4).
+pub fn pack_charts_with(mesh: &Mesh, xc: &XatlasCharts, params: PackParams, max_scale_ratio: f64) -> Result<Packed> {
     let seconds_xatlas = 0.0;
     let t1 = Instant::now();
     let mut faces_of: Vec<Vec<u32>> = vec![Vec::new(); xc.charts];
@@ -222,6 +232,20 @@ pub fn pack_charts(mesh: &Mesh, xc: &XatlasCharts, params: PackParams) -> Result
         *faces = keep;
         singles.extend(fold.into_iter().map(|f| vec![f]));
     }
+    // Charts whose scale varies beyond the bound are cut into pieces that keep it
+    // ([`super::stretch`]).
+    let links = mesh.topology().links;
+    let before = faces_of.iter().filter(|f| !f.is_empty()).count();
+    let faces_of: Vec<Vec<u32>> = faces_of
+        .iter()
+        .flat_map(|faces| super::stretch::split_chart(mesh, &links, &xc.face_chart, &xc.face_uv, faces, max_scale_ratio))
+        .filter(|f| !f.is_empty())
+        .collect();
+    let scale_split = faces_of.len() - before;
+    // A chart of one face is laid flat like a fold (a sliver cut off a chart would keep its
+    // sheared map; xatlas's own one-face charts are flat already, up to a similarity).
+    let (mut faces_of, lone): (Vec<Vec<u32>>, Vec<Vec<u32>>) = faces_of.into_iter().partition(|f| f.len() > 1);
+    singles.extend(lone);
     let mut face_uv = xc.face_uv.clone();
     for single in &singles {
         let f = single[0] as usize;
@@ -269,6 +293,7 @@ pub fn pack_charts(mesh: &Mesh, xc: &XatlasCharts, params: PackParams) -> Result
         pack_tries: packing.tries,
         unassigned_faces: xc.unassigned_faces,
         folded_faces: folded,
+        scale_split_charts: scale_split,
         seconds_xatlas,
         seconds_pack: t1.elapsed().as_secs_f64(),
     })

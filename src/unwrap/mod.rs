@@ -21,6 +21,7 @@ mod ffi;
 pub mod guard;
 pub mod pack;
 pub mod report;
+pub mod stretch;
 
 pub use entry::{resolve, EntryInfo, UnwrapEntry};
 
@@ -32,7 +33,7 @@ use std::time::Instant;
 
 /// Version of the unwrap entry's content; part of every key. Bump when the output of the same
 /// input and options changes (loader rules, xatlas options, packing search, file layout).
-pub const FORMAT_VERSION: u32 = 3;
+pub const FORMAT_VERSION: u32 = 4;
 
 /// The stage name in the cache.
 pub const STAGE: &str = "unwrap";
@@ -103,6 +104,9 @@ pub struct Report {
     pub folded_faces: Option<usize>,
     /// Faces xatlas charted nowhere, collapsed onto a neighbour's UV (null for input UVs).
     pub uncharted_faces: Option<usize>,
+    /// Charts added by cutting xatlas charts whose scale varied more than
+    /// [`stretch::MAX_SCALE_RATIO`] (null for input UVs).
+    pub scale_split_charts: Option<usize>,
     pub packing: atlas::PackingCheck,
     pub distortion: report::Distortion,
     pub components: usize,
@@ -255,6 +259,7 @@ pub fn build_report(key: &str, input: &Path, load: &LoadReport, u: &Unwrapped, o
         texels_per_unit: u.packed.as_ref().map(|p| p.texels_per_unit),
         folded_faces: u.packed.as_ref().map(|p| p.folded_faces),
         uncharted_faces: u.packed.as_ref().map(|p| p.unassigned_faces),
+        scale_split_charts: u.packed.as_ref().map(|p| p.scale_split_charts),
         packing,
         distortion: report::distortion(&u.mesh),
         components: topo.components,

@@ -31,6 +31,26 @@ pub struct Distortion {
     pub flipped_faces: usize,
     /// Faces whose UV image has (numerically) zero area.
     pub zero_uv_area_faces: usize,
+    /// Texel footprint per face ([`footprint`]): how far one texel step reaches on the surface.
+    pub footprint: Footprint,
+}
+
+/// Texel footprint of a layout: per face, the longest world length of a unit UV step (the
+/// larger singular value 1/σ₂ of the UV→surface map) over the layout's median texel size (the
+/// median over faces of sqrt(surface area / UV area), as `precompute::texels::texel_size` and
+/// the seam measure take it). 1 on a chart at the median density; 4 where the UV map is
+/// compressed fourfold in some direction, so that a bilinear read mixes texels 4 texel sizes
+/// apart on the surface and no texture can be continuous there at the texel scale. Counts are
+/// of faces; `area_*` fractions are of surface area. Faces without UV area are left out.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Footprint {
+    pub median: f64,
+    pub p95: f64,
+    pub max: f64,
+    pub faces_over_2: usize,
+    pub faces_over_4: usize,
+    pub area_over_2: f64,
+    pub area_over_4: f64,
 }
 
 fn spread(mut v: Vec<(f64, f64)>) -> Spread {
@@ -123,7 +143,39 @@ pub fn distortion(mesh: &Mesh) -> Distortion {
     out.area = spread(areas);
     out.angle = spread(angles);
     out.stretch_l2 = if area3 > 0.0 { (stretch / area3).sqrt() } else { 0.0 };
+    out.footprint = footprint(mesh);
     out
+}
+
+/// Per face, its texel footprint ([`Footprint`]) in units of the median texel size; `None` for a
+/// face without UV or surface area. UV scale is free (any uniform scale gives the same values).
+pub fn face_footprints(mesh: &Mesh) -> Vec<Option<f64>> {
+    let sv: Vec<Option<(f64, f64)>> = (0..mesh.triangles.len())
+        .map(|f| match jacobian_sv(mesh.corners(f), mesh.uv_corners(f)) {
+            Some((s1, s2, _)) if s2 > 1e-12 * s1.max(1e-300) && s2.is_finite() => Some((s1, s2)),
+            _ => None,
+        })
+        .collect();
+    // Median texel size up to the UV scale: sqrt(area / UV area) = 1/sqrt(σ₁σ₂).
+    let mut sizes: Vec<f64> = sv.iter().flatten().map(|(s1, s2)| 1.0 / (s1 * s2).sqrt()).collect();
+    if sizes.is_empty() {
+        return vec![None; sv.len()];
+    }
+    let mid = sizes.len() / 2;
+    let (_, &mut median, _) = sizes.select_nth_unstable_by(mid, f64::total_cmp);
+    sv.iter().map(|o| o.map(|(_, s2)| 1.0 / s2 / median)).collect()
+}
+
+/// The [`Footprint`] figures of a mesh with UVs.
+pub fn footprint(mesh: &Mesh) -> Footprint {
+    let mut v: Vec<(f64, f64)> = face_footprints(mesh).iter().enumerate().filter_map(|(f, o)| o.map(|x| (x, mesh.face_area(f)))).collect();
+    let total: f64 = v.iter().map(|p| p.1).sum();
+    // (`+ 0.0`: an empty f64 sum is −0.0.)
+    let over = |v: &[(f64, f64)], t: f64| (v.iter().filter(|p| p.0 >= t).count(), if total > 0.0 { v.iter().filter(|p| p.0 >= t).map(|p| p.1).sum::<f64>() / total + 0.0 } else { 0.0 });
+    let ((faces_over_2, area_over_2), (faces_over_4, area_over_4)) = (over(&v, 2.0), over(&v, 4.0));
+    v.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let q = |p: f64| v.get(((v.len() as f64 * p) as usize).min(v.len().saturating_sub(1))).map_or(0.0, |x| x.0);
+    Footprint { median: q(0.5), p95: q(0.95), max: v.last().map_or(0.0, |x| x.0), faces_over_2, faces_over_4, area_over_2, area_over_4 }
 }
 
 /// Fraction of the texture's texels the layout uses (the coverage rule of
