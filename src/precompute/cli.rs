@@ -21,10 +21,10 @@ pub struct Args {
     /// Texel levels (VGG with 5 poolings needs 6).
     #[arg(long, default_value_t = 6)]
     pub levels: usize,
-    /// Tangent frames: `paper` (the paper's fixed-vector rule), `vertex` (per-vertex smoothed),
-    /// `smooth` (the smoothest field, Knöppel et al. 2013) or `direction:X,Y,Z` (a world
-    /// direction projected into each tangent plane).
-    #[arg(long, default_value = "paper", value_parser = parse_rule)]
+    /// Tangent frames: `smooth` (the default: the smoothest field, Knöppel et al. 2013),
+    /// `paper` (the paper's fixed-vector rule), `vertex` (per-vertex smoothed) or
+    /// `direction:X,Y,Z` (a world direction projected into each tangent plane).
+    #[arg(long, default_value = "smooth", value_parser = parse_rule)]
     pub tangents: TangentRule,
     /// With `--tangents smooth`: pull the field towards the least-curvature principal
     /// directions with this weight (0: the smoothest field; 1–10: noticeable; larger: follows

@@ -90,6 +90,16 @@ impl TangentRule {
     }
 }
 
+impl Default for TangentRule {
+    /// `precompute`'s default: the smoothest field. The paper's fixed-vector rule turns frames by
+    /// up to 180° across sharp creases (where N passes near ±x), and the texture shows the jump
+    /// at every seam on them (fandisk at 256²: seam ratio 1.117 with `paper`, 0.984 with
+    /// `smooth`; README, docs/tangents.md); `--tangents paper` keeps the paper's rule.
+    fn default() -> Self {
+        TangentRule::Smooth { curvature_weight: 0.0 }
+    }
+}
+
 /// Every parameter that changes the tables.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Params {
