@@ -55,6 +55,23 @@ fn unwrapped(assets: &Path, cache: &Path, name: &str, res: u32) -> Mesh {
     surftex::mesh::load(&o.entry.obj).expect("load unwrapped mesh")
 }
 
+/// The unwrap before format 4 (charts not cut by scale, one-face charts as xatlas laid them),
+/// in memory: the `SEAMS_BASE=stop11` baseline.
+fn unwrapped_before(assets: &Path, name: &str, res: u32) -> Mesh {
+    use surftex::unwrap::atlas;
+    let (mesh, _) = surftex::mesh::load_with_report(&assets.join("meshes").join(format!("{name}.obj"))).expect("load mesh");
+    let xc = atlas::xatlas_charts(&mesh).expect("xatlas");
+    let p = atlas::pack_charts_with(&mesh, &xc, atlas::PackParams { resolution: res, padding: UnwrapOptions::default().padding }, f64::INFINITY).expect("pack");
+    // Through the OBJ writer and loader, as the unwrap entry's mesh is.
+    let mut out = mesh.clone();
+    out.uvs = p.uvs;
+    out.uv_triangles = p.uv_triangles;
+    let dir = tempfile::tempdir().unwrap();
+    let obj = dir.path().join("mesh.obj");
+    surftex::mesh::export::write_obj(&obj, &out).expect("write obj");
+    surftex::mesh::load(&obj).expect("load unwrapped mesh")
+}
+
 fn tables(mesh: &Mesh, res: u32, rule: BorderRule, dest: &Path) -> PathBuf {
     tables_with(mesh, res, rule, TangentRule::Paper, dest)
 }
@@ -150,7 +167,14 @@ fn main() {
     let style = assets.join("styles").join(env("SEAMS_STYLE", "pebbles.jpg"));
     // SEAMS_OLD=0: the new rule only (the old rule's columns print NaN), for a quick check.
     let with_old = env("SEAMS_OLD", "1") != "0";
-    let seam_tangents = TangentRule::parse_spec(&env("SEAMS_TANGENTS", "paper")).expect("SEAMS_TANGENTS: a --tangents rule");
+    let seam_tangents = TangentRule::parse_spec(&env("SEAMS_TANGENTS", &TangentRule::default().spec())).expect("SEAMS_TANGENTS: a --tangents rule");
+    // SEAMS_BASE=stop11: the old column is the previous stop's product instead of the old
+    // border rule.
+    let stop11 = match env("SEAMS_BASE", "border").as_str() {
+        "border" => false,
+        "stop11" => true,
+        other => panic!("SEAMS_BASE: border or stop11, not {other}"),
+    };
     let dots_style = assets.join("styles/dots.png");
     let dot_res: u32 = env("DOTS_RES", "128").parse().unwrap();
     let dot_scale: f64 = env("DOTS_STYLE_SCALE", "0.5").parse().unwrap();
@@ -161,7 +185,7 @@ fn main() {
     let w = work.path();
     let started = Instant::now();
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
-    println!("seams benchmark: {res}², {steps} steps (style {}, tangents {}), dots {dot_steps} steps; load average {}", style.display(), seam_tangents.name(), load.split(' ').take(3).collect::<Vec<_>>().join(" "));
+    println!("seams benchmark: {res}², {steps} steps (style {}, tangents {}, old column: {}), dots {dot_steps} steps; load average {}", style.display(), seam_tangents.name(), if stop11 { "stop 11 (unwrap format 3, paper tangents)" } else { "old border rule" }, load.split(' ').take(3).collect::<Vec<_>>().join(" "));
 
     // 1. Seam ratio per mesh.
     println!("{:<16} {:>7} {:>7} | {:>9} {:>9} {:>9} | {:>9} {:>9} {:>9} | {:>9} {:>9} | goal", "mesh", "charts", "seams", "old", "new", "2D atlas", "old mip1", "new mip1", "2D mip1", "old uv-off", "new uv-off");
@@ -170,16 +194,23 @@ fn main() {
         let mesh = unwrapped(&assets, &cache, name, res);
         let links = mesh.topology().links;
         let charts = precompute::texels::charts(&mesh, &links).iter().max().map_or(0, |m| m + 1);
+        // The baseline column: the old border rule on the same tables, or the previous stop's
+        // product (unwrap before format 4, paper tangents, new border rule).
+        let old_mesh = if stop11 { unwrapped_before(&assets, name, res) } else { mesh.clone() };
+        let old_charts = precompute::texels::charts(&old_mesh, &old_mesh.topology().links).iter().max().map_or(0, |m| m + 1);
         let mut r = Vec::new();
-        for rule in [BorderRule::Clamp, BorderRule::Continue] {
-            if rule == BorderRule::Clamp && !with_old {
+        for (i, rule) in [BorderRule::Clamp, BorderRule::Continue].into_iter().enumerate() {
+            if i == 0 && !with_old {
                 let none = seam::SeamMeasure::of(&[]);
                 r.push(Synth { seam: none, spots: Vec::new(), uv_offset: none, mip1: none, seconds: f64::NAN });
                 continue;
             }
-            let dir = w.join(format!("{name}-{rule:?}"));
+            let dir = w.join(format!("{name}-{i}"));
             std::fs::create_dir_all(&dir).unwrap();
-            let t = tables_with(&mesh, res, rule, seam_tangents, &dir.join("tables.stp"));
+            let t = match (i, stop11) {
+                (0, true) => tables_with(&old_mesh, res, BorderRule::Continue, TangentRule::Paper, &dir.join("tables.stp")),
+                _ => tables_with(&mesh, res, rule, seam_tangents, &dir.join("tables.stp")),
+            };
             r.push(synthesize(&t, &style, &weights, steps, &dir.join("out")));
         }
         let flat = laid_on_atlas(&style, res as usize, res as usize);
@@ -191,7 +222,8 @@ fn main() {
         );
         let split = breakdown(&r[1].spots);
         println!("{:<16} new, by seam spot: {}", "", split.iter().map(|(k, share, ratio)| format!("{k} {:.0}% {ratio:.3}", share * 100.0)).collect::<Vec<_>>().join(" | "));
-        rows.push(serde_json::json!({"mesh": name, "charts": charts, "old": r[0].seam.json(), "new": r[1].seam.json(), "atlas_2d": f0.json(),
+        println!("{:<16} charts: old column {old_charts}, new {charts}", "");
+        rows.push(serde_json::json!({"mesh": name, "charts": charts, "old_charts": old_charts, "old": r[0].seam.json(), "new": r[1].seam.json(), "atlas_2d": f0.json(),
             "new_breakdown": split.iter().map(|(k, share, ratio)| serde_json::json!({"spots": k, "seam_share": share, "ratio": ratio})).collect::<Vec<_>>(),
             "old_uv_offset": r[0].uv_offset.ratio, "new_uv_offset": r[1].uv_offset.ratio, "old_mip1": r[0].mip1.ratio, "new_mip1": r[1].mip1.ratio, "atlas_2d_mip1": f1.ratio}));
     }
