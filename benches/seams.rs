@@ -25,8 +25,11 @@
 //!
 //! Environment: `SEAMS_MESHES` (comma-separated names under assets/meshes, default
 //! spot,stanford-bunny,fandisk,rocker-arm), `SEAMS_STYLE` (default pebbles.jpg),
-//! `SEAMS_TANGENTS` (the seam part's `--tangents` rule, default paper), `SEAMS_OLD` (0: skip the
-//! old rule's synthesis, its columns print NaN), `SEAMS_STEPS` (default 100), `ASSETS`, `CACHE`, `WEIGHTS`.
+//! `SEAMS_TANGENTS` (the seam part's `--tangents` rule, default the product's: smooth),
+//! `SEAMS_BASE` (`border`, default: the old column is the old border rule on the same tables;
+//! `stop11`: it is the previous stop's product, the unwrap of format 3 rebuilt in memory with
+//! paper tangents and the new border rule), `SEAMS_OLD` (0: skip the old column's synthesis, its
+//! columns print NaN), `SEAMS_STEPS` (default 100), `ASSETS`, `CACHE`, `WEIGHTS`.
 //! Unwraps come from (and go to) the cache; everything else is computed in a temp dir.
 
 use std::path::{Path, PathBuf};
