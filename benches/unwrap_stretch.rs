@@ -1,6 +1,7 @@
 //! `make bench-unwrap-stretch` (issue 11): the unwrap's per-chart stretch bound
-//! (`unwrap::stretch`, format 4) against the same charts uncut (format 3), one process, same
-//! xatlas charts, for each mesh of `STRETCH_MESHES` (default spot,stanford-bunny,fandisk,
+//! (`unwrap::stretch`, format 4) against the same charts uncut (format 3's charts; both columns
+//! lay one-face charts flat, which format 3 left as xatlas laid them, flat up to a similarity),
+//! one process, same xatlas charts, for each mesh of `STRETCH_MESHES` (default spot,stanford-bunny,fandisk,
 //! rocker-arm,cow,teapot) at `STRETCH_RES`² (default 256, the seam benchmark's): charts, used
 //! texels, the texel footprint (`unwrap::report::footprint`: median, p95, max, faces ≥ 2 and ≥ 4,
 //! surface share ≥ 4), the mean area distortion, and the packing seconds (xatlas's charting is
