@@ -20,7 +20,7 @@
 //! callback, on every non-planar chart) does not bound it: rocker-arm at 256² then had 2,368
 //! faces compressed fourfold or more against xatlas's 903 (its f32 conjugate gradients, stopped
 //! early from an orthogonal projection, stay closer to isometric there), 56 charts against 40;
-//! with this cut on xatlas's maps: 2 such faces, 95 charts.
+//! with this cut on xatlas's maps (one-face pieces laid flat): none, 95 charts.
 
 use crate::mesh::{EdgeLink, Mesh};
 use glam::DVec2;
