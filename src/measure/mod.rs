@@ -2,9 +2,11 @@
 //!
 //! - [`seam`]: the colour step across UV seams against the step inside charts (the seam ratio);
 //! - [`dots`]: the shape and size spread of the dots a dot exemplar produced on the surface.
+//!   [`dot_exemplar`] generates its exemplar.
 //!
 //! See docs/measures.md.
 
+pub mod dot_exemplar;
 pub mod dots;
 pub mod seam;
 
