@@ -8,15 +8,20 @@
 //!    the scale synthesis reproduces). Level 0 and mip level 1. Below each mesh, where the new
 //!    rule's seam step comes from ([`breakdown`]): by the texel footprint of the faces read and
 //!    by the edge's dihedral angle.
-//! 2. **Dot measure** (`surftex::measure::dots`) of the dots exemplar synthesized on closed
+//! 2. **Dot measure** (`surftex::measure::dots`) of a dot exemplar synthesized on closed
 //!    curved meshes (`DOTS_MESHES`, default spot,cheburashka) and on a flat isometric grid (a
-//!    unit square, UV = xy) through the same chain, at `DOTS_RES`² (default 128),
-//!    style scale `DOTS_STYLE_SCALE` (default 0.5), `DOTS_STEPS` steps (default 500): median aspect ratio and
-//!    radius spread, each mesh's aspect minus the flat grid's. `DOTS_KEEP=DIR` keeps each
-//!    texture and the measure's mask (`dots::mask`) there. Why these defaults: at 256², style
-//!    scale 1 (dots 34 texels across) and 150 steps the textures held worms, not dots; at 128²,
-//!    scale 0.5, 500 steps mostly round dots (docs/measures.md), 12 minutes for the three
-//!    meshes on the shared 2-core machine.
+//!    unit square, UV = xy) through the same chain, at `DOTS_RES`² (default 128), style scale
+//!    `DOTS_STYLE_SCALE` (default 1), `DOTS_STEPS` steps (default 200), one synthesis per seed
+//!    of `DOTS_SEEDS` (default 0,1,2), the dots of a mesh's textures pooled: median aspect
+//!    ratio with its 95 % interval, radius spread, and each mesh's median minus the flat
+//!    grid's with a bootstrap 95 % interval (`dots::median_difference_ci`), which is what the
+//!    goal (±0.05) is judged on. The exemplar (`DOTS_EXEMPLAR`) is `generated`
+//!    (`measure::dot_exemplar::DotExemplar::default()`: dense equal dots 10 px across, made
+//!    in code, written into the work dir) or a file under assets/styles (`dots.png`, the
+//!    sparse bundled one the figure used before: 12–31 dots per 128² texture). `DOTS_KEEP=DIR`
+//!    keeps each texture, its tables, the exemplar and the measure's mask (`dots::mask`) in
+//!    DIR/<mesh>-seed<N>; `DOTS_FROM=DIR` measures such kept textures again without
+//!    synthesizing (the seeds kept of those named). Why these defaults: see docs/measures.md.
 //! 3. **Precompute time** on bunny at `PRECOMPUTE_RES`² (default 1024, 6 levels): the old rule
 //!    and the new one, alternating, best of `PRECOMPUTE_REPS` (default 3) each, wall and CPU
 //!    seconds (CPU time is the steadier figure on a shared machine), as ratios.
@@ -114,9 +119,10 @@ fn breakdown(spots: &[seam::Spot]) -> Vec<(&'static str, f64, f64)> {
 }
 
 /// A dots synthesis (no seam measures): the output directory and the synthesis seconds.
-fn synthesize_dots(pre: &Path, style: &Path, weights: &Path, steps: usize, scale: f64, out: &Path) -> (PathBuf, f64) {
+fn synthesize_dots(pre: &Path, style: &Path, weights: &Path, steps: usize, scale: f64, seed: u64, out: &Path) -> (PathBuf, f64) {
     let mut o = synth::Options::new(pre.to_path_buf(), style.to_path_buf(), weights.to_path_buf(), out.to_path_buf());
     o.steps = steps;
+    o.seed = seed;
     o.milestones = vec![steps * 2 / 5, steps * 4 / 5];
     o.checkpoint_every = 0;
     o.style_scale = scale;
@@ -144,16 +150,19 @@ fn main() {
     let weights = PathBuf::from(env("WEIGHTS", &cache.join("weights/vgg16-imagenet.safetensors").to_string_lossy()));
     let res: u32 = env("SEAMS_RES", "256").parse().unwrap();
     let steps: usize = env("SEAMS_STEPS", "100").parse().unwrap();
-    let dot_steps: usize = env("DOTS_STEPS", "500").parse().unwrap();
+    let dot_steps: usize = env("DOTS_STEPS", "200").parse().unwrap();
     let pre_res: u32 = env("PRECOMPUTE_RES", "1024").parse().unwrap();
     let pre_reps: usize = env("PRECOMPUTE_REPS", "3").parse().unwrap();
     let style = assets.join("styles").join(env("SEAMS_STYLE", "pebbles.jpg"));
     // SEAMS_OLD=0: the new rule only (the old rule's columns print NaN), for a quick check.
     let with_old = env("SEAMS_OLD", "1") != "0";
     let seam_tangents = TangentRule::parse_spec(&env("SEAMS_TANGENTS", "paper")).expect("SEAMS_TANGENTS: a --tangents rule");
-    let dots_style = assets.join("styles/dots.png");
+    // DOTS_EXEMPLAR: `generated` (default: `dot_exemplar::DotExemplar::default()`, written
+    // into the work dir) or a file name under assets/styles (the bundled sparse `dots.png`).
+    let dots_exemplar = env("DOTS_EXEMPLAR", "generated");
+    let dot_seeds: Vec<u64> = env("DOTS_SEEDS", "0,1,2").split(',').map(|v| v.trim().parse().expect("DOTS_SEEDS: comma-separated seeds")).collect();
     let dot_res: u32 = env("DOTS_RES", "128").parse().unwrap();
-    let dot_scale: f64 = env("DOTS_STYLE_SCALE", "0.5").parse().unwrap();
+    let dot_scale: f64 = env("DOTS_STYLE_SCALE", "1").parse().unwrap();
     let dots_keep = std::env::var_os("DOTS_KEEP").map(PathBuf::from);
     let parts = env("SEAMS_PARTS", "seams,dots,precompute");
     let meshes = if parts.contains("seams") { env("SEAMS_MESHES", "spot,stanford-bunny,fandisk,rocker-arm") } else { String::new() };
@@ -199,48 +208,99 @@ fn main() {
     // 2. Dots: closed curved meshes vs the flat grid, same chain (precompute, synth, written
     // texture), same exemplar, style scale, resolution and steps.
     let mut dot_rows: Vec<(String, dots::DotMeasure, f64)> = Vec::new();
-    let mut dot_meshes: Vec<(String, Mesh)> = Vec::new();
+    // DOTS_FROM=DIR: measure the textures a run with DOTS_KEEP=DIR kept, no synthesis (of the
+    // seeds named, those kept for a mesh; several runs may have kept into one DIR).
+    let dots_from = std::env::var_os("DOTS_FROM").map(PathBuf::from);
+    let mut dot_meshes: Vec<(String, Option<Mesh>)> = Vec::new();
     if parts.contains("dots") {
         for name in env("DOTS_MESHES", "spot,cheburashka").split(',').filter(|s| !s.is_empty()) {
-            dot_meshes.push((name.to_string(), unwrapped(&assets, &cache, name, dot_res)));
+            dot_meshes.push((name.to_string(), dots_from.is_none().then(|| unwrapped(&assets, &cache, name, dot_res))));
         }
-        dot_meshes.push(("flat grid".to_string(), precompute::shapes::grid(32, 1.0)));
+        dot_meshes.push(("flat grid".to_string(), Some(precompute::shapes::grid(32, 1.0))));
     }
+    let dots_style = if dots_exemplar == "generated" {
+        let p = w.join("dot-exemplar.png");
+        std::fs::write(&p, synth::image_io::png_bytes(&surftex::measure::dot_exemplar::DotExemplar::default().image()).unwrap()).unwrap();
+        p
+    } else {
+        assets.join("styles").join(&dots_exemplar)
+    };
+    let mut dot_shapes: Vec<dots::Shapes> = Vec::new();
+    let mut dot_cpu = 0.0;
     for (label, mesh) in dot_meshes {
         let dir = w.join(format!("dots-{}", dot_rows.len()));
         std::fs::create_dir_all(&dir).unwrap();
-        let t = tables(&mesh, dot_res, BorderRule::Continue, &dir.join("tables.stp"));
-        let (s, secs) = synthesize_dots(&t, &dots_style, &weights, dot_steps, dot_scale, &dir.join("out"));
-        let pre = Precompute::open(&t).unwrap();
-        let (_, img, _) = surftex::measure::load_textured(&s).unwrap();
-        let d = dots::of_texture(&pre, &img).unwrap();
-        if let Some(keep) = &dots_keep {
-            // The output, its tables (`inspect DIR --dots DIR/tables.stp` measures it again) and
-            // what the measure saw in the texture, to look at.
-            let keep = keep.join(label.replace(' ', "-"));
-            std::fs::create_dir_all(&keep).unwrap();
-            for f in ["texture.png", "mesh.glb"] {
-                std::fs::copy(s.join(f), keep.join(f)).unwrap();
+        let kept = |keep: &Path, seed: u64| keep.join(format!("{}-seed{seed}", label.replace(' ', "-")));
+        let t = match (&dots_from, &mesh) {
+            (None, Some(mesh)) => tables(mesh, dot_res, BorderRule::Continue, &dir.join("tables.stp")),
+            _ => {
+                let from = dots_from.as_ref().unwrap();
+                let seed = dot_seeds.iter().find(|&&seed| kept(from, seed).join("tables.stp").is_file()).unwrap_or_else(|| panic!("DOTS_FROM: no kept texture of {label}"));
+                kept(from, *seed).join("tables.stp")
             }
-            std::fs::copy(&t, keep.join("tables.stp")).unwrap();
-            std::fs::write(keep.join("mask.png"), synth::image_io::png_bytes(&dots::mask(&pre, &img).unwrap()).unwrap()).unwrap();
+        };
+        let pre = Precompute::open(&t).unwrap();
+        let (mut parts, mut secs) = (Vec::new(), 0.0);
+        let mut seeds_used = Vec::new();
+        for &seed in &dot_seeds {
+            if dots_from.as_ref().is_some_and(|from| !kept(from, seed).is_dir()) {
+                continue;
+            }
+            seeds_used.push(seed);
+            let s = if let Some(from) = &dots_from {
+                kept(from, seed)
+            } else {
+                let cpu = cpu_seconds();
+                let (s, sec) = synthesize_dots(&t, &dots_style, &weights, dot_steps, dot_scale, seed, &dir.join(format!("out-{seed}")));
+                dot_cpu += cpu_seconds() - cpu;
+                secs += sec;
+                s
+            };
+            let (_, img, _) = surftex::measure::load_textured(&s).unwrap();
+            parts.push(dots::shapes_of_texture(&pre, &img).unwrap());
+            if let (Some(keep), None) = (&dots_keep, &dots_from) {
+                // The output, its tables (`inspect DIR --dots DIR/tables.stp` measures it again)
+                // and what the measure saw in the texture, to look at.
+                let keep = kept(keep, seed);
+                std::fs::create_dir_all(&keep).unwrap();
+                for f in ["texture.png", "mesh.glb"] {
+                    std::fs::copy(s.join(f), keep.join(f)).unwrap();
+                }
+                std::fs::copy(&t, keep.join("tables.stp")).unwrap();
+                std::fs::copy(&dots_style, keep.join("exemplar.png")).unwrap();
+                std::fs::write(keep.join("mask.png"), synth::image_io::png_bytes(&dots::mask(&pre, &img).unwrap()).unwrap()).unwrap();
+            }
+            if dots_from.is_none() {
+                std::fs::remove_dir_all(&s).ok();
+            }
         }
-        dot_rows.push((label, d, secs));
+        let pooled = dots::Shapes::pool(&parts);
+        dot_rows.push((label, pooled.measure(), secs));
+        dot_shapes.push(pooled);
     }
-    let dots_json = if let Some((_, f, _)) = dot_rows.last().filter(|_| dot_rows.len() >= 2) {
+    let dots_json = if let Some((_, f, _)) = dot_rows.last().filter(|_| !dot_rows.is_empty()) {
         let f = *f;
-        println!("dots ({dot_steps} steps, {dot_res}², style scale {dot_scale}):");
-        println!("      {:<14} {:>5} {:>14} {:>15} {:>12} {:>10} {:>10} {:>8}", "mesh", "dots", "median aspect", "95% CI", "mean radius", "radius cv", "− flat", "synth s");
-        for (label, d, secs) in &dot_rows {
-            let ci = format!("{:.2}..{:.2}", d.aspect_ci[0], d.aspect_ci[1]);
-            println!("      {:<14} {:>5} {:>14.3} {:>15} {:>12.2} {:>10.3} {:>+10.3} {:>8.0}", label, d.dots, d.median_aspect, ci, d.mean_radius, d.radius_cv, d.median_aspect - f.median_aspect, secs);
+        let flat_aspects = dot_shapes.last().unwrap().aspects();
+        println!("dots (exemplar {dots_exemplar}, {dot_steps} steps, {dot_res}², style scale {dot_scale}, seeds {dot_seeds:?} pooled; synthesis {dot_cpu:.0} CPU s):");
+        println!("      {:<14} {:>8} {:>5} {:>14} {:>15} {:>12} {:>10} {:>10} {:>17} {:>8}", "mesh", "textures", "dots", "median aspect", "95% CI", "mean radius", "radius cv", "− flat", "− flat 95% CI", "synth s");
+        let mut curved = Vec::new();
+        for ((label, d, secs), shapes) in dot_rows.iter().zip(&dot_shapes) {
+            let ci = format!("{:.3}..{:.3}", d.aspect_ci[0], d.aspect_ci[1]);
+            let diff = dots::median_difference_ci(&shapes.aspects(), &flat_aspects);
+            let dci = format!("{:+.3}..{:+.3}", diff[0], diff[1]);
+            println!("      {:<14} {:>8} {:>5} {:>14.3} {:>15} {:>12.2} {:>10.3} {:>+10.3} {:>17} {:>8.0}", label, shapes.textures, d.dots, d.median_aspect, ci, d.mean_radius, d.radius_cv, d.median_aspect - f.median_aspect, dci, secs);
+            if label != "flat grid" {
+                curved.push(serde_json::json!({"mesh": label, "textures": shapes.textures, "measure": d.json(), "aspect_minus_flat": d.median_aspect - f.median_aspect, "aspect_minus_flat_ci95": diff, "synth_seconds": secs}));
+            }
         }
-        for (label, c, _) in &dot_rows[..dot_rows.len() - 1] {
-            println!("dot aspect {label}: curved − flat = {:+.3} (goal within ±0.05); radius cv curved/flat = {:.2}x", c.median_aspect - f.median_aspect, c.radius_cv / f.radius_cv);
+        for ((label, c, _), shapes) in dot_rows[..dot_rows.len() - 1].iter().zip(&dot_shapes) {
+            let diff = dots::median_difference_ci(&shapes.aspects(), &flat_aspects);
+            let verdict = if diff[0] >= -0.05 && diff[1] <= 0.05 { "met (interval inside ±0.05)" } else if diff[0] > 0.05 || diff[1] < -0.05 { "not met (interval outside ±0.05)" } else { "not resolved (interval straddles ±0.05)" };
+            println!("dot aspect {label}: curved − flat = {:+.3} (95% CI {:+.3}..{:+.3}; goal within ±0.05: {verdict}); radius cv curved/flat = {:.2}x", c.median_aspect - f.median_aspect, diff[0], diff[1], c.radius_cv / f.radius_cv);
         }
         serde_json::json!({
-            "steps": dot_steps, "resolution": dot_res, "style_scale": dot_scale,
-            "curved": dot_rows[..dot_rows.len() - 1].iter().map(|(l, d, _)| serde_json::json!({"mesh": l, "measure": d.json(), "aspect_minus_flat": d.median_aspect - f.median_aspect})).collect::<Vec<_>>(),
+            "exemplar": dots_exemplar, "seeds": dot_seeds, "synth_cpu_seconds": dot_cpu, "steps": dot_steps, "resolution": dot_res, "style_scale": dot_scale,
+            "curved": curved,
             "flat": f.json(),
         })
     } else {

@@ -4,10 +4,12 @@
 # docs/measures.md. About 45 minutes on 2 shared cores with the defaults (SEAMS_STEPS=100), the
 # dots part (128², style scale 0.5, 500 steps, three meshes) 12 minutes alone (SEAMS_PARTS=dots, load 10–15); 100 steps is where the seam ratio has mostly settled (fandisk, tied: 1.125 at 60, 1.121 at 120, 1.116 at 200 steps, UV-offset placement) within a run that fits a shared 2-core machine; the figures are in README.md.
 SEAMS_STEPS ?= 100
-DOTS_STEPS  ?= 500
+DOTS_STEPS  ?= 200
 DOTS_RES    ?= 128
-DOTS_STYLE_SCALE ?= 0.5
+DOTS_STYLE_SCALE ?= 1
+DOTS_SEEDS  ?= 0,1,2
+DOTS_EXEMPLAR ?= generated
 .PHONY: bench-seams
 bench-seams: $(WEIGHTS)
-	SEAMS_STEPS=$(SEAMS_STEPS) DOTS_STEPS=$(DOTS_STEPS) DOTS_RES=$(DOTS_RES) DOTS_STYLE_SCALE=$(DOTS_STYLE_SCALE) ASSETS=$(ASSETS) CACHE=$(CACHE) WEIGHTS=$(WEIGHTS) \
+	SEAMS_STEPS=$(SEAMS_STEPS) DOTS_STEPS=$(DOTS_STEPS) DOTS_RES=$(DOTS_RES) DOTS_STYLE_SCALE=$(DOTS_STYLE_SCALE) DOTS_SEEDS=$(DOTS_SEEDS) DOTS_EXEMPLAR=$(DOTS_EXEMPLAR) ASSETS=$(ASSETS) CACHE=$(CACHE) WEIGHTS=$(WEIGHTS) \
 	  nice -n 5 $(CARGO) bench -q --bench seams

@@ -136,3 +136,82 @@ fn round_dots_on_a_curved_mesh_with_seams() {
     assert!((d.median_aspect - 1.0).abs() < 0.08, "{d:?}");
     assert!(d.median_aspect < all.median_aspect, "the duplicates across seams should stretch dots: {d:?} vs {all:?}");
 }
+
+/// The measure's own bias, apart from the synthesis: the same painting (3D balls of radius
+/// `r` = 3 s cut by the surface, the edge antialiased over one texel size as a synthesized
+/// texture's is, centres off the texel centres by a hashed offset of up to ½ s per axis so no
+/// dot is digitized symmetrically) on the flat grid and on two closed curved meshes with many
+/// charts, unwrapped and measured at 128² through the tables file and the written texture as
+/// the benchmark does. The curved meshes' median aspect must be within 0.03 of the flat
+/// grid's (the benchmark's goal is 0.05: a measure biased by that much would decide the figure
+/// by itself). Measured: flat 1.010, spot 1.027, cheburashka 1.023; with a thresholded edge
+/// (binary painting, the measure before edge coverage) flat 1.079, spot 1.093, cheburashka
+/// 1.077; at r = 5 s antialiased 1.003 / 1.020 / 1.100 (cheburashka: 22 dots, interval
+/// 1.02–1.16), binary 1.017 / 1.052 / 1.115 (`DOT_R=5`, `DOT_BINARY=1`).
+#[test]
+fn painted_dots_measure_alike_on_flat_and_curved_meshes() {
+    let r: f64 = std::env::var("DOT_R").ok().and_then(|v| v.parse().ok()).unwrap_or(3.0);
+    let res = 128;
+    let hash = |i: usize, k: u64| {
+        let mut z = (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ k.wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let soft = std::env::var("DOT_BINARY").is_err();
+    let measure = |mesh: &surftex::mesh::Mesh| {
+        let c = precompute::compute(mesh, &Params { width: res, height: res, levels: 1, tangents: TangentRule::Paper }).unwrap();
+        let s = c.texel_size[0];
+        let mut centres: Vec<glam::DVec3> = Vec::new();
+        for (i, &p) in c.texel_position.iter().enumerate() {
+            if centres.iter().all(|q| q.distance(p) >= 3.2 * r * s) {
+                centres.push(p + glam::DVec3::new(hash(i, 0), hash(i, 1), hash(i, 2)) * s);
+            }
+        }
+        let colours: Vec<f32> = c
+            .texel_position
+            .iter()
+            .flat_map(|p| {
+                let d = centres.iter().map(|q| q.distance(*p)).fold(f64::INFINITY, f64::min);
+                let cover = if soft { (0.5 + (r * s - d) / s).clamp(0.0, 1.0) } else { (d <= r * s) as u8 as f64 };
+                [(0.9 - 0.8 * cover) as f32; 3]
+            })
+            .collect();
+        (centres.len(), through_file(&c, res, &colours))
+    };
+    let unwrapped = |name: &str| {
+        let m = surftex::mesh::load(&synth_util::asset(&format!("meshes/{name}.obj"))).unwrap();
+        surftex::unwrap::unwrap_mesh(&m, &surftex::unwrap::UnwrapOptions { resolution: res, ..Default::default() }).unwrap().mesh
+    };
+    let (nf, flat) = measure(&precompute::shapes::grid(32, 1.0));
+    eprintln!("flat grid, {nf} centres: {flat:?}");
+    // The square's boundary cuts the dots along it; they are left out (about one in five here).
+    assert!((flat.median_aspect - 1.0).abs() < 0.02, "{flat:?}");
+    assert!(flat.dots * 10 >= nf * 6 && flat.dots < nf, "{flat:?}");
+    for name in ["spot", "cheburashka"] {
+        let (n, d) = measure(&unwrapped(name));
+        eprintln!("{name}, {n} centres: {d:?}; − flat {:+.4}", d.median_aspect - flat.median_aspect);
+        // Closed: no dot is left out at a boundary (the seams are none: the tables' mesh is
+        // welded), and a dot cut by a seam counts once.
+        assert_eq!(d.dots, n, "{name}: {d:?}");
+        if std::env::var("DOT_R").is_err() && soft {
+            assert!((d.median_aspect - flat.median_aspect).abs() < 0.03, "{name}: {d:?} vs the flat grid's {flat:?}");
+        }
+    }
+}
+
+/// The benchmark's generated exemplar: same bytes for the same arguments, another seed another
+/// image, about 35 % covered by dots (π r² over the hexagonal cell), no two dots touching.
+#[test]
+fn generated_dot_exemplar_is_dense_deterministic_and_separated() {
+    use surftex::measure::dot_exemplar::{DotExemplar, DOT, GROUND};
+    let e = DotExemplar::default();
+    let a = e.image();
+    assert_eq!(a, e.image());
+    assert_ne!(a, DotExemplar { seed: 1, ..e }.image());
+    let cover: f64 = a.data.chunks_exact(3).map(|p| ((p[0] - GROUND[0]) / (DOT[0] - GROUND[0])) as f64).sum::<f64>() / (e.size * e.size) as f64;
+    assert!((cover - 0.354).abs() < 0.02, "{cover}");
+    let c = e.centres();
+    let closest = c.iter().enumerate().flat_map(|(i, p)| c[i + 1..].iter().map(move |q| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt())).fold(f64::INFINITY, f64::min);
+    assert!(closest > 2.0 * e.radius + 2.0, "{closest}");
+}

@@ -93,16 +93,16 @@ fn median_interval(sorted: &[f64]) -> [f64; 2] {
     [at(lo), at(hi)]
 }
 
-/// Covariance of a point set.
-fn covariance(p: impl Iterator<Item = DVec3> + Clone) -> [[f64; 3]; 3] {
-    let k = p.clone().count() as f64;
-    let mean: DVec3 = p.clone().sum::<DVec3>() / k;
+/// Covariance of a weighted point set (point, weight).
+fn covariance(p: impl Iterator<Item = (DVec3, f64)> + Clone) -> [[f64; 3]; 3] {
+    let k: f64 = p.clone().map(|(_, w)| w).sum();
+    let mean: DVec3 = p.clone().map(|(q, w)| q * w).sum::<DVec3>() / k;
     let mut c = [[0.0; 3]; 3];
-    for q in p {
+    for (q, w) in p {
         let d = (q - mean).to_array();
         for i in 0..3 {
             for j in 0..3 {
-                c[i][j] += d[i] * d[j] / k;
+                c[i][j] += w * d[i] * d[j] / k;
             }
         }
     }
@@ -123,17 +123,22 @@ fn eigenvector(a: [[f64; 3]; 3], l: f64) -> Option<DVec3> {
 /// its tangential offset (an azimuthal equidistant map). A 3D covariance alone shrinks a dot
 /// across a curved direction (a cap's points project at R·sin φ, not R·φ): round dots of
 /// radius 3.5 s painted on spot's texels at 128² measured aspect 1.10 that way.
-fn flattened_covariance(positions: &[DVec3], members: &[usize]) -> Option<[f64; 3]> {
-    let c3 = covariance(members.iter().map(|&t| positions[t]));
+///
+/// Each texel weighs `weight`: its surface area (where the UV map is denser in one part of a
+/// dot than in another, the texels' count would pull the moments towards the dense part) times
+/// its coverage on the dot's edge ([`shapes_inside`]).
+fn flattened_covariance(positions: &[DVec3], members: &[usize], weight: &[f64]) -> Option<[f64; 3]> {
+    let c3 = covariance(members.iter().zip(weight).map(|(&t, &w)| (positions[t], w)));
     let e3 = eigen3(c3);
     let n = eigenvector(c3, e3[2])?;
-    let mean: DVec3 = members.iter().map(|&t| positions[t]).sum::<DVec3>() / members.len() as f64;
+    let k: f64 = weight.iter().sum();
+    let mean: DVec3 = members.iter().zip(weight).map(|(&t, &w)| positions[t] * w).sum::<DVec3>() / k;
     let centre = members.iter().map(|&t| positions[t]).min_by(|a, b| a.distance_squared(mean).total_cmp(&b.distance_squared(mean)))?;
-    let flat = members.iter().map(|&t| {
+    let flat = members.iter().zip(weight).map(|(&t, &w)| {
         let d = positions[t] - centre;
         let tan = d - n * n.dot(d);
         let l = tan.length();
-        if l > 0.0 { tan * (d.length() / l) } else { DVec3::ZERO }
+        (if l > 0.0 { tan * (d.length() / l) } else { DVec3::ZERO }, w)
     });
     Some(eigen3(covariance(flat)))
 }
@@ -180,6 +185,10 @@ pub struct Segmentation {
     /// graph with its holes filled (the texels of every ground component that touches this
     /// dot alone and is smaller than it).
     pub components: Vec<Vec<usize>>,
+    /// Per texel: how far its colour is from the ground's towards the dots', clamped to
+    /// [0, 1] (0 at the ground class's median distance from the ground colour, 1 at the dot
+    /// class's): the share of the texel a dot covers, where a dot's edge crosses it.
+    pub coverage: Vec<f64>,
 }
 
 /// Connected components of the texels with `class` set, in the CSR graph; `label[t]` is the
@@ -249,7 +258,146 @@ pub fn segment(offsets: &[u32], neighbours: &[u32], colours: &[f32]) -> Segmenta
             dots[first as usize].extend(g);
         }
     }
-    Segmentation { threshold, dark_dots, dot_class, components: dots }
+    let class_median = |dot: bool| {
+        let mut v: Vec<f64> = (0..n).filter(|&t| dot_class[t] == dot).map(|t| far[t]).collect();
+        v.sort_by(f64::total_cmp);
+        v.get(v.len() / 2).copied().unwrap_or(0.0)
+    };
+    let (g0, d0) = (class_median(false), class_median(true));
+    let coverage = far.iter().map(|&d| if d0 > g0 { ((d - g0) / (d0 - g0)).clamp(0.0, 1.0) } else { 1.0 }).collect();
+    Segmentation { threshold, dark_dots, dot_class, components: dots, coverage }
+}
+
+/// One dot's shape: its aspect ratio and radius (in texel sizes), as step 3 defines them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Dot {
+    pub aspect: f64,
+    pub radius: f64,
+}
+
+/// The dots of one texture (or of several pooled, [`Shapes::pool`]) before they are summed up
+/// into a [`DotMeasure`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Shapes {
+    pub dots: Vec<Dot>,
+    /// The segmentation's threshold (the mean over the pooled textures) and whether the dots
+    /// are darker than the ground (in the majority of them).
+    pub threshold: f64,
+    pub dark_dots: bool,
+    /// How many textures were pooled (1 for one texture).
+    pub textures: usize,
+}
+
+impl Shapes {
+    /// The dots of several textures as one sample (several seeds of one mesh: the figure needs
+    /// more dots than one texture holds).
+    pub fn pool(parts: &[Shapes]) -> Shapes {
+        let textures: usize = parts.iter().map(|p| p.textures).sum();
+        let threshold = parts.iter().map(|p| p.threshold * p.textures as f64).sum::<f64>() / textures as f64;
+        let dark = parts.iter().filter(|p| p.dark_dots).map(|p| p.textures).sum::<usize>() * 2 > textures;
+        Shapes { dots: parts.iter().flat_map(|p| p.dots.iter().copied()).collect(), threshold, dark_dots: dark, textures }
+    }
+
+    /// The sorted aspect ratios.
+    pub fn aspects(&self) -> Vec<f64> {
+        let mut a: Vec<f64> = self.dots.iter().map(|d| d.aspect).collect();
+        a.sort_by(f64::total_cmp);
+        a
+    }
+
+    pub fn measure(&self) -> DotMeasure {
+        let aspects = self.aspects();
+        let median_aspect = if aspects.is_empty() { f64::NAN } else { aspects[aspects.len() / 2] };
+        let aspect_ci = median_interval(&aspects);
+        let k = self.dots.len() as f64;
+        let mean_radius = self.dots.iter().map(|d| d.radius).sum::<f64>() / k;
+        let sd = (self.dots.iter().map(|d| (d.radius - mean_radius).powi(2)).sum::<f64>() / k).sqrt();
+        DotMeasure { dots: self.dots.len(), median_aspect, aspect_ci, mean_radius, radius_cv: sd / mean_radius, threshold: self.threshold, dark_dots: self.dark_dots }
+    }
+}
+
+/// The median of sorted values (the upper one of an even count, as [`Shapes::measure`]).
+fn median(sorted: &[f64]) -> f64 {
+    if sorted.is_empty() { f64::NAN } else { sorted[sorted.len() / 2] }
+}
+
+/// A 95 % interval of median(a) − median(b) for two independent samples: the percentile
+/// bootstrap (2,000 resamples of each, a fixed-seed ChaCha8 stream, so the same samples give
+/// the same interval). The figure's goal is about this difference, and the two medians'
+/// own intervals overlapping says little about it.
+pub fn median_difference_ci(a: &[f64], b: &[f64]) -> [f64; 2] {
+    use rand::{Rng, SeedableRng};
+    if a.is_empty() || b.is_empty() {
+        return [f64::NAN; 2];
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let mut resample = |v: &[f64]| {
+        let mut r: Vec<f64> = (0..v.len()).map(|_| v[rng.random_range(0..v.len())]).collect();
+        r.sort_by(f64::total_cmp);
+        median(&r)
+    };
+    let mut d: Vec<f64> = (0..2000).map(|_| resample(a) - resample(b)).collect();
+    d.sort_by(f64::total_cmp);
+    [d[49], d[1950]]
+}
+
+/// The dots of per-texel colours as [`measure_counting`] finds them, one [`Dot`] each.
+pub fn shapes_counting(positions: &[DVec3], offsets: &[u32], neighbours: &[u32], colours: &[f32], s: f64, counted: &[bool]) -> Shapes {
+    shapes_inside(positions, offsets, neighbours, colours, s, counted, &vec![false; positions.len()], &vec![1.0; positions.len()])
+}
+
+/// [`shapes_counting`], leaving out every dot with a texel at the mesh boundary (`at_boundary`,
+/// [`near_boundary`]): the boundary cuts such a dot, and a half disc measures aspect ≈ 1.9
+/// whatever the surface does. On the flat grid (a square with a boundary) about one dot in six
+/// touches it, enough to move the baseline's median; a closed mesh has none.
+///
+/// `area`: each texel's surface area ([`texel_areas`]; the shape's moments weigh it), any unit.
+#[allow(clippy::too_many_arguments)]
+pub fn shapes_inside(positions: &[DVec3], offsets: &[u32], neighbours: &[u32], colours: &[f32], s: f64, counted: &[bool], at_boundary: &[bool], area: &[f64]) -> Shapes {
+    let seg = segment(offsets, neighbours, colours);
+    let mut in_dot = vec![u32::MAX; positions.len()];
+    for (k, c) in seg.components.iter().enumerate() {
+        for &t in c {
+            in_dot[t] = k as u32;
+        }
+    }
+    let nb = |t: usize| neighbours[offsets[t] as usize..offsets[t + 1] as usize].iter().map(|&j| j as usize);
+    let mut dots = Vec::new();
+    let mut weight = vec![0.0f64; positions.len()];
+    for (k, mut members) in seg.components.into_iter().enumerate() {
+        if members.iter().any(|&t| at_boundary[t]) {
+            continue;
+        }
+        members.retain(|&t| counted[t]);
+        if members.len() < MIN_TEXELS {
+            continue;
+        }
+        // The edge antialiased: a member on the dot's edge (a neighbour outside it) weighs its
+        // coverage, and so does the ring of ground texels just outside, which the threshold
+        // cut off; inside, every texel weighs 1 (the synthesis varies the dots' colour, and a
+        // light centre is the dot all the same). A thresholded edge moves by up to a texel
+        // with the dot's position against the texel lattice, which for dots 10 texels across
+        // is an aspect noise of several hundredths.
+        let mut ring = Vec::new();
+        for &t in &members {
+            let edge = nb(t).any(|j| in_dot[j] != k as u32);
+            weight[t] = if edge { seg.coverage[t].max(0.5) } else { 1.0 };
+            for j in nb(t) {
+                if in_dot[j] == u32::MAX && counted[j] && weight[j] == 0.0 && seg.coverage[j] > 0.0 {
+                    weight[j] = seg.coverage[j].min(0.5);
+                    ring.push(j);
+                }
+            }
+        }
+        members.extend(ring.iter().copied());
+        let w: Vec<f64> = members.iter().map(|&t| weight[t] * area[t]).collect();
+        for &t in &members {
+            weight[t] = 0.0;
+        }
+        let Some(e) = flattened_covariance(positions, &members, &w) else { continue };
+        dots.push(Dot { aspect: (e[0] / e[1]).sqrt(), radius: 2.0 * (e[0] * e[1]).sqrt().sqrt() / s });
+    }
+    Shapes { dots, threshold: seg.threshold, dark_dots: seg.dark_dots, textures: 1 }
 }
 
 /// [`measure`] where only the texels with `counted` set enter a dot's shape (all of them join
@@ -259,24 +407,7 @@ pub fn segment(offsets: &[u32], neighbours: &[u32], colours: &[f32]) -> Segmenta
 /// 128²: median aspect 1.10 with them, see docs/measures.md). So `counted` is the *negation*
 /// of `continued`.
 pub fn measure_counting(positions: &[DVec3], offsets: &[u32], neighbours: &[u32], colours: &[f32], s: f64, counted: &[bool]) -> DotMeasure {
-    let seg = segment(offsets, neighbours, colours);
-    let (mut aspects, mut radii) = (Vec::new(), Vec::new());
-    for mut members in seg.components {
-        members.retain(|&t| counted[t]);
-        if members.len() < MIN_TEXELS {
-            continue;
-        }
-        let Some(e) = flattened_covariance(positions, &members) else { continue };
-        aspects.push((e[0] / e[1]).sqrt());
-        radii.push(2.0 * (e[0] * e[1]).sqrt().sqrt() / s);
-    }
-    aspects.sort_by(f64::total_cmp);
-    let median_aspect = if aspects.is_empty() { f64::NAN } else { aspects[aspects.len() / 2] };
-    let aspect_ci = median_interval(&aspects);
-    let k = radii.len() as f64;
-    let mean_radius = radii.iter().sum::<f64>() / k;
-    let sd = (radii.iter().map(|r| (r - mean_radius).powi(2)).sum::<f64>() / k).sqrt();
-    DotMeasure { dots: radii.len(), median_aspect, aspect_ci, mean_radius, radius_cv: sd / mean_radius, threshold: seg.threshold, dark_dots: seg.dark_dots }
+    shapes_counting(positions, offsets, neighbours, colours, s, counted).measure()
 }
 
 /// A precompute file's texels with a texture's colours at their pixels: what [`of_texture`]
@@ -289,6 +420,56 @@ struct OnTexels {
     s: f64,
     /// Not a continued border texel ([`crate::synth::ties::continued`]).
     counted: Vec<bool>,
+    /// Within one texel size of the mesh boundary ([`near_boundary`]).
+    at_boundary: Vec<bool>,
+    /// Surface area per texel ([`texel_areas`]).
+    area: Vec<f64>,
+}
+
+/// Per texel: the surface area one pixel covers in its face (the face's 3D area over its UV
+/// area in pixels), in world units². A face without UV area gives its texels the median.
+pub fn texel_areas(mesh: &crate::mesh::Mesh, texel_face: &[u32], width: u32, height: u32) -> Vec<f64> {
+    let per_face: Vec<f64> = (0..mesh.triangles.len())
+        .map(|f| {
+            let [a, b, c] = mesh.triangles[f].map(|v| mesh.positions[v as usize]);
+            let [p, q, r] = mesh.uv_triangles[f].map(|v| mesh.uvs[v as usize] * glam::DVec2::new(width as f64, height as f64));
+            let uv = ((q - p).perp_dot(r - p) / 2.0).abs();
+            let world = (b - a).cross(c - a).length() / 2.0;
+            if uv > 0.0 && world.is_finite() { world / uv } else { f64::NAN }
+        })
+        .collect();
+    let mut sorted: Vec<f64> = texel_face.iter().map(|&f| per_face[f as usize]).filter(|a| a.is_finite()).collect();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted.get(sorted.len() / 2).copied().unwrap_or(1.0);
+    texel_face.iter().map(|&f| Some(per_face[f as usize]).filter(|a| a.is_finite()).unwrap_or(median)).collect()
+}
+
+/// Per texel: whether its surface point lies within one texel size `s` of a boundary edge of
+/// the mesh (an edge with one face, or a non-manifold one) that touches its face (a boundary
+/// edge at one of the face's corners).
+pub fn near_boundary(mesh: &crate::mesh::Mesh, texel_face: &[u32], positions: &[DVec3], s: f64) -> Vec<bool> {
+    let links = mesh.topology().links;
+    let mut at_vertex: Vec<Vec<[DVec3; 2]>> = vec![Vec::new(); mesh.positions.len()];
+    for (f, l) in links.iter().enumerate() {
+        for e in 0..3 {
+            if l[e].across().is_none() {
+                let (a, b) = (mesh.triangles[f][e] as usize, mesh.triangles[f][(e + 1) % 3] as usize);
+                let seg = [mesh.positions[a], mesh.positions[b]];
+                at_vertex[a].push(seg);
+                at_vertex[b].push(seg);
+            }
+        }
+    }
+    let distance = |p: DVec3, [a, b]: [DVec3; 2]| {
+        let d = b - a;
+        let t = if d.length_squared() > 0.0 { ((p - a).dot(d) / d.length_squared()).clamp(0.0, 1.0) } else { 0.0 };
+        p.distance(a + d * t)
+    };
+    texel_face
+        .iter()
+        .zip(positions)
+        .map(|(&f, &p)| mesh.triangles.get(f as usize).is_some_and(|tri| tri.iter().any(|&v| at_vertex[v as usize].iter().any(|&seg| distance(p, seg) <= s))))
+        .collect()
 }
 
 impl OnTexels {
@@ -313,28 +494,47 @@ impl OnTexels {
             return Err(Error::input(pre.path(), "texel sections are inconsistent"));
         }
         let counted = crate::synth::ties::continued(pre)?.into_iter().map(|c| !c).collect();
-        Ok(OnTexels { positions, offsets: off.to_vec(), neighbours: nb.to_vec(), colours, s, counted })
+        let face = pre.get::<u32>("texel_triangle")?;
+        let mesh = pre.mesh();
+        if face.len() != positions.len() || face.iter().any(|&f| f as usize >= mesh.triangles.len()) || mesh.triangles.iter().flatten().any(|&v| v as usize >= mesh.positions.len()) {
+            return Err(Error::input(pre.path(), "texel faces or the mesh are inconsistent"));
+        }
+        if mesh.uv_triangles.len() != mesh.triangles.len() || mesh.uv_triangles.iter().flatten().any(|&v| v as usize >= mesh.uvs.len()) {
+            return Err(Error::input(pre.path(), "the mesh's UV triangles are inconsistent"));
+        }
+        let at_boundary = near_boundary(&mesh, face, &positions, s);
+        let area = texel_areas(&mesh, face, t.width, t.height);
+        Ok(OnTexels { positions, offsets: off.to_vec(), neighbours: nb.to_vec(), colours, s, counted, at_boundary, area })
     }
 }
 
 /// The dot measure of a texture (`img`, the W×H written texture) on a precompute file's texels,
 /// continued border texels left out of the dots' shapes.
 pub fn of_texture(pre: &crate::precompute::Precompute, img: &crate::synth::image_io::Rgb) -> crate::error::Result<DotMeasure> {
+    Ok(shapes_of_texture(pre, img)?.measure())
+}
+
+/// [`of_texture`]'s dots one by one (to pool several textures).
+pub fn shapes_of_texture(pre: &crate::precompute::Precompute, img: &crate::synth::image_io::Rgb) -> crate::error::Result<Shapes> {
     let o = OnTexels::read(pre, img)?;
-    Ok(measure_counting(&o.positions, &o.offsets, &o.neighbours, &o.colours, o.s, &o.counted))
+    Ok(shapes_inside(&o.positions, &o.offsets, &o.neighbours, &o.colours, o.s, &o.counted, &o.at_boundary, &o.area))
 }
 
 /// What the measure saw, as a W×H image to look at: dot texels black (continued border texels
 /// of a dot dark blue, filled holes dark green), specks (components under [`MIN_TEXELS`]
-/// counted texels) red, the ground white, pixels that are no texel mid grey.
+/// counted texels) red, dots left out at the mesh boundary orange, the ground white, pixels
+/// that are no texel mid grey.
 pub fn mask(pre: &crate::precompute::Precompute, img: &crate::synth::image_io::Rgb) -> crate::error::Result<crate::synth::image_io::Rgb> {
     let o = OnTexels::read(pre, img)?;
     let seg = segment(&o.offsets, &o.neighbours, &o.colours);
     let mut colour = vec![[1.0f32; 3]; o.positions.len()];
     for c in &seg.components {
         let speck = c.iter().filter(|&&t| o.counted[t]).count() < MIN_TEXELS;
+        let cut = c.iter().any(|&t| o.at_boundary[t]);
         for &t in c {
-            colour[t] = if speck {
+            colour[t] = if cut {
+                [0.95, 0.55, 0.1]
+            } else if speck {
                 [0.9, 0.1, 0.1]
             } else if !o.counted[t] {
                 [0.1, 0.1, 0.6]
