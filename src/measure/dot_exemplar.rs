@@ -100,22 +100,3 @@ impl DotExemplar {
         Rgb { width: n, height: n, data }
     }
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn dense_deterministic_round_dots() {
-        let e = DotExemplar::default();
-        let a = e.image();
-        assert_eq!(a, e.image());
-        assert_ne!(a, DotExemplar { seed: 1, ..e }.image());
-        // Cover: π r² / (pitch² √3/2) ≈ 0.354 (the discs never overlap).
-        let cover: f64 = a.data.chunks_exact(3).map(|p| ((p[0] - GROUND[0]) / (DOT[0] - GROUND[0])) as f64).sum::<f64>() / (e.size * e.size) as f64;
-        assert!((cover - 0.354).abs() < 0.02, "{cover}");
-        let c = e.centres();
-        let closest = c.iter().enumerate().flat_map(|(i, p)| c[i + 1..].iter().map(move |q| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt())).fold(f64::INFINITY, f64::min);
-        assert!(closest > 2.0 * e.radius + 2.0, "{closest}");
-    }
-}

@@ -7,15 +7,20 @@
 //!    over a 256-bin histogram; the dots are the texels far from the ground.
 //! 2. Dots are the connected components of dot texels in the texel graph, their holes filled
 //!    (a ground component touching one dot alone and smaller than it: a light centre), with at
-//!    least [`MIN_TEXELS`] counted texels (smaller specks are noise, not dots).
-//! 3. Per dot, the covariance of its texels flattened onto its tangent plane
+//!    least [`MIN_TEXELS`] counted texels (smaller specks are noise, not dots); a dot with a
+//!    texel at the mesh boundary ([`near_boundary`]) is left out (the boundary cuts it).
+//! 3. Per dot, the weighted covariance of its texels flattened onto its tangent plane
 //!    ([`flattened_covariance`]), leaving out continued border texels (they stand for points
-//!    the chart across the seam also covers; [`measure_counting`]); with eigenvalues λ1 ≥ λ2
-//!    the *aspect ratio* is √(λ1/λ2) (1 for a round dot) and the *radius* 2·(λ1·λ2)^¼ (exact
-//!    for a uniform disc, whose variance is r²/4 along every axis), in texel sizes s.
+//!    the chart across the seam also covers; [`measure_counting`]), each texel weighing its
+//!    surface area ([`texel_areas`]) and, on the dot's edge, its coverage (the edge
+//!    antialiased, [`shapes_inside`]); with eigenvalues λ1 ≥ λ2 the *aspect ratio* is
+//!    √(λ1/λ2) (1 for a round dot) and the *radius* 2·(λ1·λ2)^¼ (exact for a uniform disc,
+//!    whose variance is r²/4 along every axis), in texel sizes s.
 //! 4. The figures: median aspect ratio, and the spread of the radii as their coefficient of
-//!    variation (standard deviation / mean). A surface chain that stretches or shrinks the
-//!    texture shows up as aspect ratios above the flat grid's and a wider radius spread.
+//!    variation (standard deviation / mean); several textures' dots can be pooled
+//!    ([`Shapes::pool`]) and two samples' medians compared ([`median_difference_ci`]). A
+//!    surface chain that stretches or shrinks the texture shows up as aspect ratios above the
+//!    flat grid's and a wider radius spread.
 
 use glam::DVec3;
 
