@@ -15,7 +15,8 @@
 //!    of `DOTS_SEEDS` (default 0,1,2), the dots of a mesh's textures pooled: median aspect
 //!    ratio with its 95 % interval, radius spread, and each mesh's median minus the flat
 //!    grid's with a bootstrap 95 % interval (`dots::median_difference_ci`), which is what the
-//!    goal (±0.05) is judged on. The exemplar (`DOTS_EXEMPLAR`) is `generated`
+//!    goal (±0.05) is judged on; under the table the same split into dots a seam crosses and
+//!    dots inside one chart (`dots::Dot::charts`). The exemplar (`DOTS_EXEMPLAR`) is `generated`
 //!    (`measure::dot_exemplar::DotExemplar::default()`: dense equal dots 10 px across, made
 //!    in code, written into the work dir) or a file under assets/styles (`dots.png`, the
 //!    sparse bundled one the figure used before: 12–31 dots per 128² texture). `DOTS_KEEP=DIR`
@@ -291,6 +292,17 @@ fn main() {
             println!("      {:<14} {:>8} {:>5} {:>14.3} {:>15} {:>12.2} {:>10.3} {:>+10.3} {:>17} {:>8.0}", label, shapes.textures, d.dots, d.median_aspect, ci, d.mean_radius, d.radius_cv, d.median_aspect - f.median_aspect, dci, secs);
             if label != "flat grid" {
                 curved.push(serde_json::json!({"mesh": label, "textures": shapes.textures, "measure": d.json(), "aspect_minus_flat": d.median_aspect - f.median_aspect, "aspect_minus_flat_ci95": diff, "synth_seconds": secs}));
+            }
+        }
+        // Where the excess comes from: the dots a seam crosses (counted texels in two charts or
+        // more) and the dots inside one chart, each against the whole flat grid.
+        for ((label, _, _), shapes) in dot_rows[..dot_rows.len() - 1].iter().zip(&dot_shapes) {
+            for (kind, keep) in [("inside one chart", false), ("crossed by a seam", true)] {
+                let mut a: Vec<f64> = shapes.dots.iter().filter(|d| (d.charts > 1) == keep).map(|d| d.aspect).collect();
+                a.sort_by(f64::total_cmp);
+                let m = a.get(a.len() / 2).copied().unwrap_or(f64::NAN);
+                let diff = dots::median_difference_ci(&a, &flat_aspects);
+                println!("      {label} dots {kind}: {} dots, median aspect {m:.3}, − flat {:+.3} (95% CI {:+.3}..{:+.3})", a.len(), m - f.median_aspect, diff[0], diff[1]);
             }
         }
         for ((label, c, _), shapes) in dot_rows[..dot_rows.len() - 1].iter().zip(&dot_shapes) {

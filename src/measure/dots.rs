@@ -278,6 +278,9 @@ pub fn segment(offsets: &[u32], neighbours: &[u32], colours: &[f32]) -> Segmenta
 pub struct Dot {
     pub aspect: f64,
     pub radius: f64,
+    /// How many charts its counted texels lie in (> 1: a seam crosses it; 1 where the charts
+    /// are not known).
+    pub charts: usize,
 }
 
 /// The dots of one texture (or of several pooled, [`Shapes::pool`]) before they are summed up
@@ -348,7 +351,7 @@ pub fn median_difference_ci(a: &[f64], b: &[f64]) -> [f64; 2] {
 
 /// The dots of per-texel colours as [`measure_counting`] finds them, one [`Dot`] each.
 pub fn shapes_counting(positions: &[DVec3], offsets: &[u32], neighbours: &[u32], colours: &[f32], s: f64, counted: &[bool]) -> Shapes {
-    shapes_inside(positions, offsets, neighbours, colours, s, counted, &vec![false; positions.len()], &vec![1.0; positions.len()])
+    shapes_inside(positions, offsets, neighbours, colours, s, counted, &vec![false; positions.len()], &vec![1.0; positions.len()], &[])
 }
 
 /// [`shapes_counting`], leaving out every dot with a texel at the mesh boundary (`at_boundary`,
@@ -357,8 +360,9 @@ pub fn shapes_counting(positions: &[DVec3], offsets: &[u32], neighbours: &[u32],
 /// touches it, enough to move the baseline's median; a closed mesh has none.
 ///
 /// `area`: each texel's surface area ([`texel_areas`]; the shape's moments weigh it), any unit.
+/// `chart`: each texel's chart, for [`Dot::charts`] (empty: unknown).
 #[allow(clippy::too_many_arguments)]
-pub fn shapes_inside(positions: &[DVec3], offsets: &[u32], neighbours: &[u32], colours: &[f32], s: f64, counted: &[bool], at_boundary: &[bool], area: &[f64]) -> Shapes {
+pub fn shapes_inside(positions: &[DVec3], offsets: &[u32], neighbours: &[u32], colours: &[f32], s: f64, counted: &[bool], at_boundary: &[bool], area: &[f64], chart: &[u32]) -> Shapes {
     let seg = segment(offsets, neighbours, colours);
     let mut in_dot = vec![u32::MAX; positions.len()];
     for (k, c) in seg.components.iter().enumerate() {
@@ -377,6 +381,9 @@ pub fn shapes_inside(positions: &[DVec3], offsets: &[u32], neighbours: &[u32], c
         if members.len() < MIN_TEXELS {
             continue;
         }
+        let mut charts: Vec<u32> = if chart.is_empty() { vec![0] } else { members.iter().map(|&t| chart[t]).collect() };
+        charts.sort_unstable();
+        charts.dedup();
         // The edge antialiased: a member on the dot's edge (a neighbour outside it) weighs its
         // coverage, and so does the ring of ground texels just outside, which the threshold
         // cut off; inside, every texel weighs 1 (the synthesis varies the dots' colour, and a
@@ -400,7 +407,7 @@ pub fn shapes_inside(positions: &[DVec3], offsets: &[u32], neighbours: &[u32], c
             weight[t] = 0.0;
         }
         let Some(e) = flattened_covariance(positions, &members, &w) else { continue };
-        dots.push(Dot { aspect: (e[0] / e[1]).sqrt(), radius: 2.0 * (e[0] * e[1]).sqrt().sqrt() / s });
+        dots.push(Dot { aspect: (e[0] / e[1]).sqrt(), radius: 2.0 * (e[0] * e[1]).sqrt().sqrt() / s, charts: charts.len() });
     }
     Shapes { dots, threshold: seg.threshold, dark_dots: seg.dark_dots, textures: 1 }
 }
@@ -429,6 +436,8 @@ struct OnTexels {
     at_boundary: Vec<bool>,
     /// Surface area per texel ([`texel_areas`]).
     area: Vec<f64>,
+    /// Chart per texel (its face's).
+    chart: Vec<u32>,
 }
 
 /// Per texel: the surface area one pixel covers in its face (the face's 3D area over its UV
@@ -509,7 +518,12 @@ impl OnTexels {
         }
         let at_boundary = near_boundary(&mesh, face, &positions, s);
         let area = texel_areas(&mesh, face, t.width, t.height);
-        Ok(OnTexels { positions, offsets: off.to_vec(), neighbours: nb.to_vec(), colours, s, counted, at_boundary, area })
+        let face_chart = pre.get::<u32>("mesh_face_chart")?;
+        if face_chart.len() != mesh.triangles.len() {
+            return Err(Error::input(pre.path(), "mesh_face_chart does not match the mesh"));
+        }
+        let chart = face.iter().map(|&f| face_chart[f as usize]).collect();
+        Ok(OnTexels { positions, offsets: off.to_vec(), neighbours: nb.to_vec(), colours, s, counted, at_boundary, area, chart })
     }
 }
 
@@ -522,7 +536,7 @@ pub fn of_texture(pre: &crate::precompute::Precompute, img: &crate::synth::image
 /// [`of_texture`]'s dots one by one (to pool several textures).
 pub fn shapes_of_texture(pre: &crate::precompute::Precompute, img: &crate::synth::image_io::Rgb) -> crate::error::Result<Shapes> {
     let o = OnTexels::read(pre, img)?;
-    Ok(shapes_inside(&o.positions, &o.offsets, &o.neighbours, &o.colours, o.s, &o.counted, &o.at_boundary, &o.area))
+    Ok(shapes_inside(&o.positions, &o.offsets, &o.neighbours, &o.colours, o.s, &o.counted, &o.at_boundary, &o.area, &o.chart))
 }
 
 /// What the measure saw, as a W×H image to look at: dot texels black (continued border texels
