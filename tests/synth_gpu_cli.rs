@@ -133,7 +133,8 @@ fn engine_gpu_refuses_a_texture_over_its_memory_budget() {
         )
     };
     let d = tmp.path().join("refused");
-    let o = run(&d, "1");
+    // Half a MiB: well under what any layout of the teapot at 32² needs (about 1 MiB).
+    let o = run(&d, "0.5");
     let err = String::from_utf8_lossy(&o.stderr).into_owned();
     assert_eq!(o.status.code(), Some(2), "{err}");
     let ours: Vec<&str> = err.lines().filter(|l| l.starts_with("synth")).collect();
@@ -141,9 +142,9 @@ fn engine_gpu_refuses_a_texture_over_its_memory_budget() {
     let line = ours[0];
     eprintln!("refusal: {line}");
     assert!(line.starts_with("synth: --engine: texture too large for adapter "), "{line}");
-    assert!(line.contains("the budget is 1.0 MiB (the limit given, --gpu-memory)"), "{line}");
+    assert!(line.contains("the budget is 0.5 MiB (the limit given, --gpu-memory)"), "{line}");
     let need: f64 = line.split("needs about ").nth(1).and_then(|r| r.split(' ').next()).and_then(|n| n.parse().ok()).expect(line);
-    assert!(need > 1.0 && line.contains(&format!("needs about {need:.1} MiB of device memory")), "{line}");
+    assert!(need > 0.5 && line.contains(&format!("needs about {need:.1} MiB of device memory")), "{line}");
     assert!(!d.exists() || std::fs::read_dir(&d).unwrap().next().is_none(), "nothing written under {}", d.display());
     // Just under the need (rounded to 0.1 MiB in the message): refused; just over it: runs.
     let o = run(&tmp.path().join("under"), &format!("{}", need - 0.1));
