@@ -9,6 +9,7 @@ mod synth_util;
 
 use engine_util::*;
 use std::process::Command;
+use surftex::synth::memory;
 use surftex::engine::{CpuEngine, Domain, Engine, LayerSet, Network, Objective};
 
 #[test]
@@ -119,4 +120,28 @@ fn synth_refuses_a_run_that_cannot_fit() {
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     assert!(err.contains("tables.stp") && err.contains("needs about") && err.contains("--max-memory"), "{err}");
     assert!(!out.exists(), "nothing is written");
+}
+
+/// Without `--max-memory` synth keeps to a soft target where it can
+/// (`memory::plan_default`): a target above the default plan's estimate changes nothing, one
+/// between the all-recomputed and the default estimate recomputes blocks and fits it, one
+/// below everything falls back to the plan without it.
+#[test]
+fn the_soft_memory_target_recomputes_blocks_only_where_it_helps() {
+    let tmp = tempfile::tempdir().unwrap();
+    let tables = synth_util::precompute_file(&synth_util::teapot(), 64, tmp.path());
+    let pre = surftex::precompute::Precompute::open(&tables).unwrap();
+    let vgg = random_vgg([6, 8, 8, 10, 10], 4);
+    let net = Network::new(&vgg, &LayerSet::All, "test").unwrap();
+    let pres = [pre];
+    let (free, free_plan) = memory::plan(&net, &pres, None).unwrap();
+    let (same, same_plan) = memory::plan_default(&net, &pres, None, Some(free.total() + 1)).unwrap();
+    assert_eq!((same.total(), &same_plan), (free.total(), &free_plan));
+    let (least, _) = memory::plan(&net, &pres, Some(0)).unwrap();
+    assert!(least.total() < free.total(), "{} < {}", least.total(), free.total());
+    let target = (least.total() + free.total()) / 2;
+    let (fit, fit_plan) = memory::plan_default(&net, &pres, None, Some(target)).unwrap();
+    assert!(fit.total() <= target && fit_plan[0].contains(&true), "{} <= {target}, {:?}", fit.total(), fit_plan);
+    let (back, back_plan) = memory::plan_default(&net, &pres, None, Some(1)).unwrap();
+    assert_eq!((back.total(), &back_plan), (free.total(), &free_plan));
 }

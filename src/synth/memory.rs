@@ -116,6 +116,29 @@ pub fn plan(net: &Network, pres: &[Precompute], limit: Option<usize>) -> Result<
     Ok((worst, plans))
 }
 
+/// What a run keeps to without `--max-memory` when it can (bytes): a laptop's share, so that
+/// a 2048² texture runs within 4 GB by default (issue 16). A run whose default plan fits it
+/// is unchanged; a bigger one recomputes more blocks (the same bytes, a few % more time); one
+/// that cannot fit it even then runs with the plan that fits what the system has available.
+pub const DEFAULT_TARGET_BYTES: usize = 4000 * MB as usize;
+
+/// [`plan`] within `limit`; where its estimate passes `soft_target` (synth passes
+/// [`DEFAULT_TARGET_BYTES`] when no `--max-memory` is given), the plan within that target
+/// instead if one fits it.
+pub fn plan_default(net: &Network, pres: &[Precompute], limit: Option<usize>, soft_target: Option<usize>) -> Result<(Estimate, Vec<Vec<bool>>)> {
+    let (est, plans) = plan(net, pres, limit)?;
+    if let Some(t) = soft_target {
+        let target = limit.map_or(t, |l| l.min(t));
+        if est.total() > target {
+            let (soft, soft_plans) = plan(net, pres, Some(target))?;
+            if soft.total() <= target {
+                return Ok((soft, soft_plans));
+            }
+        }
+    }
+    Ok((est, plans))
+}
+
 /// The limit a run must fit: `--max-memory` MB, else what the system has available now
 /// (none when the platform does not say), with the words that name it.
 pub fn limit(limit_mb: Option<f64>) -> Option<(usize, &'static str)> {

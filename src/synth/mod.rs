@@ -393,7 +393,7 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
     // Memory, before anything is computed or written: the largest scale's estimate, with the
     // engine recomputing as many blocks as the limit needs.
     let limit = memory::limit(opts.max_memory_mb);
-    let (est, recompute) = memory::plan(&net, &pres, limit.map(|l| l.0))?;
+    let (est, recompute) = memory::plan_default(&net, &pres, limit.map(|l| l.0), opts.max_memory_mb.is_none().then_some(memory::DEFAULT_TARGET_BYTES))?;
     memory::check(&opts.precompute, finest, &est, limit)?;
     // The engine: the device is chosen once, an engine is built per scale. Style transfer's
     // content term runs on the CPU engine only (`auto` keeps it there).
