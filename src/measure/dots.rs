@@ -315,7 +315,7 @@ impl Shapes {
 
     pub fn measure(&self) -> DotMeasure {
         let aspects = self.aspects();
-        let median_aspect = if aspects.is_empty() { f64::NAN } else { aspects[aspects.len() / 2] };
+        let median_aspect = median(&aspects);
         let aspect_ci = median_interval(&aspects);
         let k = self.dots.len() as f64;
         let mean_radius = self.dots.iter().map(|d| d.radius).sum::<f64>() / k;

@@ -24,7 +24,7 @@
 
 use crate::mesh::{EdgeLink, Mesh};
 use crate::synth::image_io::Rgb;
-use crate::precompute::texels::{nudge, pixel_corners, pixel_of};
+use crate::precompute::texels::{nudge, pixel_of, pixel_step_length};
 use crate::precompute::trace::{Surface, SurfacePoint};
 use glam::{DVec2, DVec3};
 
@@ -156,25 +156,10 @@ impl SeamMeasure {
     }
 }
 
-/// Longest world length, in units of `s`, of a unit pixel step in face `f` (the larger singular
-/// value of its pixel→world map over `s`); infinite for a face without UV area.
+/// Longest world length, in units of `s`, of a unit pixel step in face `f`
+/// ([`pixel_step_length`] over `s`); infinite for a face without UV area.
 fn footprint(mesh: &Mesh, f: usize, w: f64, h: f64, s: f64) -> f64 {
-    let t = pixel_corners(mesh, f, w as u32, h as u32);
-    let (e1, e2) = (t[1] - t[0], t[2] - t[0]);
-    let d = e1.perp_dot(e2);
-    if d == 0.0 || !d.is_finite() {
-        return f64::INFINITY;
-    }
-    // Pixel steps (1, 0) and (0, 1) as world vectors: columns of the map J; σ_max² is the larger
-    // eigenvalue of JᵀJ.
-    let p = mesh.corners(f);
-    let (w1, w2) = (p[1] - p[0], p[2] - p[0]);
-    let col = |o: DVec2| w1 * (o.perp_dot(e2) / d) + w2 * (e1.perp_dot(o) / d);
-    let (a, b) = (col(DVec2::X), col(DVec2::Y));
-    let (aa, bb, ab) = (a.dot(a), b.dot(b), a.dot(b));
-    let tr = 0.5 * (aa + bb);
-    let disc = (0.25 * (aa - bb) * (aa - bb) + ab * ab).sqrt();
-    (tr + disc).sqrt() / s
+    pixel_step_length(mesh, f, w as u32, h as u32).map_or(f64::INFINITY, |l| l / s)
 }
 
 /// Every spot of the measure, edge by edge (faces ascending), with its step and attributes.

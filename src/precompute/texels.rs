@@ -132,6 +132,29 @@ pub fn pixel_of(mesh: &Mesh, p: SurfacePoint, w: f64, h: f64) -> DVec2 {
     DVec2::new(t.x * w, (1.0 - t.y) * h)
 }
 
+/// Longest world length of a unit pixel step in face `f` of a W×H image: the larger singular
+/// value of the face's pixel→world map (None for a face without UV area). Over the texel size
+/// it is the face's texel footprint: the seam measure's breakdown and the unwrap report's
+/// stretch figures.
+pub fn pixel_step_length(mesh: &Mesh, f: usize, w: u32, h: u32) -> Option<f64> {
+    let t = pixel_corners(mesh, f, w, h);
+    let (e1, e2) = (t[1] - t[0], t[2] - t[0]);
+    let d = e1.perp_dot(e2);
+    if d == 0.0 || !d.is_finite() {
+        return None;
+    }
+    // Pixel steps (1, 0) and (0, 1) as world vectors: columns of the map J; σ_max² is the larger
+    // eigenvalue of JᵀJ.
+    let p = mesh.corners(f);
+    let (w1, w2) = (p[1] - p[0], p[2] - p[0]);
+    let col = |o: DVec2| w1 * (o.perp_dot(e2) / d) + w2 * (e1.perp_dot(o) / d);
+    let (a, b) = (col(DVec2::X), col(DVec2::Y));
+    let (aa, bb, ab) = (a.dot(a), b.dot(b), a.dot(b));
+    let tr = 0.5 * (aa + bb);
+    let disc = (0.25 * (aa - bb) * (aa - bb) + ab * ab).sqrt();
+    Some((tr + disc).sqrt())
+}
+
 /// The texel size at level 0: per triangle sqrt(world area / UV area in pixels), median over
 /// the triangles with positive areas (upper median, so it is always one triangle's value).
 pub fn texel_size(mesh: &Mesh, w: u32, h: u32) -> Option<f64> {

@@ -11,6 +11,7 @@
 //!   stretched over much surface, which is what a texture shows as blur).
 
 use crate::mesh::Mesh;
+use crate::precompute::texels::{pixel_step_length, texel_size};
 use glam::{DVec2, DVec3};
 
 /// Area-weighted summary of a per-face figure.
@@ -150,20 +151,10 @@ pub fn distortion(mesh: &Mesh) -> Distortion {
 /// Per face, its texel footprint ([`Footprint`]) in units of the median texel size; `None` for a
 /// face without UV or surface area. UV scale is free (any uniform scale gives the same values).
 pub fn face_footprints(mesh: &Mesh) -> Vec<Option<f64>> {
-    let sv: Vec<Option<(f64, f64)>> = (0..mesh.triangles.len())
-        .map(|f| match jacobian_sv(mesh.corners(f), mesh.uv_corners(f)) {
-            Some((s1, s2, _)) if s2 > 1e-12 * s1.max(1e-300) && s2.is_finite() => Some((s1, s2)),
-            _ => None,
-        })
-        .collect();
-    // Median texel size up to the UV scale: sqrt(area / UV area) = 1/sqrt(σ₁σ₂).
-    let mut sizes: Vec<f64> = sv.iter().flatten().map(|(s1, s2)| 1.0 / (s1 * s2).sqrt()).collect();
-    if sizes.is_empty() {
-        return vec![None; sv.len()];
-    }
-    let mid = sizes.len() / 2;
-    let (_, &mut median, _) = sizes.select_nth_unstable_by(mid, f64::total_cmp);
-    sv.iter().map(|o| o.map(|(_, s2)| 1.0 / s2 / median)).collect()
+    // In UV units (a 1×1 image): the longest world length of a unit UV step over the median
+    // sqrt(area / UV area).
+    let Some(median) = texel_size(mesh, 1, 1) else { return vec![None; mesh.triangles.len()] };
+    (0..mesh.triangles.len()).map(|f| pixel_step_length(mesh, f, 1, 1).filter(|_| mesh.face_area(f) > 0.0).map(|l| l / median)).collect()
 }
 
 /// The [`Footprint`] figures of a mesh with UVs.
