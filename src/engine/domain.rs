@@ -9,6 +9,31 @@
 
 use crate::tables::{SurfaceTables, TAPS};
 
+/// Run a gather body compiled for AVX2 where the CPU has it (checked at run time, cached by
+/// std), else as built (x86-64's baseline is SSE2, 4 floats a vector). The gathers' inner
+/// loops are elementwise over a row's channels: each element is the same products and sums in
+/// the same order whatever the vector width, and Rust never contracts `a * b + c` into a fused
+/// multiply-add, so the results are the same bits on every path (the engine's tests compare
+/// whole steps across thread counts and against the reference). `$f` is an associated fn of
+/// [`Domain`] marked `#[inline(always)]`, so that its whole body is compiled inside the
+/// `target_feature` wrapper.
+macro_rules! simd {
+    ($f:path; $d:expr, $level:expr, $x:expr, $c:expr, $r0:expr, $out:expr) => {{
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[target_feature(enable = "avx2")]
+            unsafe fn avx2(d: &Domain, level: usize, x: &[f32], c: usize, r0: usize, out: &mut [f32]) {
+                $f(d, level, x, c, r0, out)
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2 (checked just above).
+                return unsafe { avx2($d, $level, $x, $c, $r0, $out) };
+            }
+        }
+        $f($d, $level, $x, $c, $r0, $out)
+    }};
+}
+
 /// A network's domain: the surface tables, or a dense `width × height` image.
 #[derive(Clone, Debug)]
 pub enum Domain<'a> {
@@ -46,6 +71,31 @@ impl Domain<'_> {
         }
     }
 
+    /// Fill `out` with the forward neighbourhoods of locations `r0..r0 + out.len() / (9c)` of
+    /// the level-`level` features `x` (`count × c`). Compiled for AVX2 where the CPU has it
+    /// (the same bits, see `simd!`), as are the two gathers below.
+    pub fn gather_forward(&self, level: usize, x: &[f32], c: usize, r0: usize, out: &mut [f32]) {
+        simd!(Domain::gather_forward_body; self, level, x, c, r0, out)
+    }
+
+    /// The transpose of [`Domain::gather_forward`]: for sources `r0..`, entry `(r, t·c + ch)` is
+    /// the weighted sum of `dz[target, ch]` over every (target, tap t) whose forward
+    /// neighbourhood reads that source. Then `dX = tile · Wᵀ`-per-tap is the exact gradient.
+    pub fn gather_backward(&self, level: usize, dz: &[f32], c: usize, r0: usize, out: &mut [f32]) {
+        simd!(Domain::gather_backward_body; self, level, dz, c, r0, out)
+    }
+
+    /// The transposed gather of per-tap products, for a conv whose input is narrower than its
+    /// taps' products are wide: for sources `r0..` (`out` is `rows × c`), row `r` is the sum,
+    /// over every (target, tap t, corner) whose forward neighbourhood reads the source, in slot
+    /// order, of the corner's weight times `t_prod[target, t·c..(t+1)·c]`, where `t_prod`
+    /// (`count × TAPS·c`) holds each target's gradient already multiplied by tap t's weights.
+    /// That is the conv's input gradient itself, with `c` floats moved per slot instead of the
+    /// output's channels (see `CpuEngine::conv_backward_taps`).
+    pub fn gather_backward_taps(&self, level: usize, t_prod: &[f32], c: usize, r0: usize, out: &mut [f32]) {
+        simd!(Domain::gather_backward_taps_body; self, level, t_prod, c, r0, out)
+    }
+
     fn grid_size(&self, level: usize) -> (usize, usize) {
         match self {
             Domain::Grid { width, height } => (width >> level, height >> level),
@@ -53,9 +103,9 @@ impl Domain<'_> {
         }
     }
 
-    /// Fill `out` with the forward neighbourhoods of locations `r0..r0 + out.len() / (9c)` of
-    /// the level-`level` features `x` (`count × c`).
-    pub fn gather_forward(&self, level: usize, x: &[f32], c: usize, r0: usize, out: &mut [f32]) {
+    /// The body of [`Domain::gather_forward`].
+    #[inline(always)]
+    fn gather_forward_body(&self, level: usize, x: &[f32], c: usize, r0: usize, out: &mut [f32]) {
         let rows = out.len() / (TAPS * c);
         match self {
             Domain::Surface(t) => {
@@ -112,10 +162,9 @@ impl Domain<'_> {
         }
     }
 
-    /// The transpose of [`Domain::gather_forward`]: for sources `r0..`, entry `(r, t·c + ch)` is
-    /// the weighted sum of `dz[target, ch]` over every (target, tap t) whose forward
-    /// neighbourhood reads that source. Then `dX = tile · Wᵀ`-per-tap is the exact gradient.
-    pub fn gather_backward(&self, level: usize, dz: &[f32], c: usize, r0: usize, out: &mut [f32]) {
+    /// The body of [`Domain::gather_backward`].
+    #[inline(always)]
+    fn gather_backward_body(&self, level: usize, dz: &[f32], c: usize, r0: usize, out: &mut [f32]) {
         let rows = out.len() / (TAPS * c);
         match self {
             Domain::Surface(t) => {
@@ -170,14 +219,9 @@ impl Domain<'_> {
         }
     }
 
-    /// The transposed gather of per-tap products, for a conv whose input is narrower than its
-    /// taps' products are wide: for sources `r0..` (`out` is `rows × c`), row `r` is the sum,
-    /// over every (target, tap t, corner) whose forward neighbourhood reads the source, in slot
-    /// order, of the corner's weight times `t_prod[target, t·c..(t+1)·c]`, where `t_prod`
-    /// (`count × TAPS·c`) holds each target's gradient already multiplied by tap t's weights.
-    /// That is the conv's input gradient itself, with `c` floats moved per slot instead of the
-    /// output's channels (see `CpuEngine::conv_backward_taps`).
-    pub fn gather_backward_taps(&self, level: usize, t_prod: &[f32], c: usize, r0: usize, out: &mut [f32]) {
+    /// The body of [`Domain::gather_backward_taps`].
+    #[inline(always)]
+    fn gather_backward_taps_body(&self, level: usize, t_prod: &[f32], c: usize, r0: usize, out: &mut [f32]) {
         let rows = out.len() / c;
         let kt = TAPS * c;
         match self {
@@ -293,6 +337,7 @@ impl Domain<'_> {
 /// The 2D 3×3 gather with zero padding on a `w × h` row-major grid: for rows `r0..`, tap
 /// (dy, dx) of row p copies `x` at p + sign·(dx, dy) (sign 1: the forward neighbourhood;
 /// −1: its transpose, for the backward pass).
+#[inline(always)]
 fn grid_gather(x: &[f32], (w, h): (usize, usize), c: usize, r0: usize, sign: isize, out: &mut [f32]) {
     let rows = out.len() / (TAPS * c);
     for r in 0..rows {
