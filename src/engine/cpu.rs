@@ -124,7 +124,7 @@ impl Buffers {
             c.kept = 0;
             c.held_high = c.held_high.max(c.live);
             drop(p);
-            return v.unwrap_or_else(|| Vec::with_capacity(len));
+            return v.unwrap_or_else(|| huge_pages(Vec::with_capacity(len)));
         }
         if p.counts.live + p.counts.kept > p.limit {
             p.big.clear();
@@ -190,6 +190,32 @@ fn map_big_allocations(bytes: usize) {
     let _ = bytes;
 }
 
+/// Ask for transparent huge pages (2 MiB) under `v`'s allocation, before anything touches it:
+/// a big buffer is a mapping of its own ([`map_big_allocations`]), page-faulted and zeroed by
+/// the kernel where it is first written, and the gathers read the level below it at random
+/// rows. With 4 KiB pages a 1024² level-0 activation (184 MB) takes ~45,000 faults and as many
+/// TLB entries; with huge pages about 90. Only where the system's THP mode is `madvise` or `always`
+/// (else a no-op); the contents, and so the results, are the same either way. The buffer's
+/// memory is what it was (each huge page lies inside the buffer and is written in full; the
+/// partial pages at its ends stay small).
+fn huge_pages(v: Vec<f32>) -> Vec<f32> {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        const HUGE: usize = 2 << 20;
+        let bytes = v.capacity() * std::mem::size_of::<f32>();
+        let start = v.as_ptr() as usize;
+        let (a, b) = (start.next_multiple_of(HUGE), (start + bytes) / HUGE * HUGE);
+        if b > a {
+            // SAFETY: [a, b) lies inside `v`'s own allocation; MADV_HUGEPAGE only changes how
+            // the kernel backs those pages, never their contents. A refusal (no THP) is harmless.
+            unsafe {
+                libc::madvise(a as *mut libc::c_void, b - a, libc::MADV_HUGEPAGE);
+            }
+        }
+    }
+    v
+}
+
 /// Gather tiles kept across convs and steps. A rayon `for_each_init` makes a fresh scratch
 /// per split of the tile loop (many per conv, more where work is stolen), and a fresh 8 MB
 /// tile costs its page faults and the zeroing of `resize` (`clear_page_erms` and `memset`
@@ -219,6 +245,9 @@ impl Tile<'_> {
     /// The first `len` floats of the tile, grown if needed; contents as left by the last user.
     fn get(&mut self, len: usize) -> &mut [f32] {
         if self.v.len() < len {
+            if self.v.capacity() < len {
+                self.v = huge_pages(Vec::with_capacity(len));
+            }
             self.v.resize(len, 0.0);
         }
         &mut self.v[..len]
