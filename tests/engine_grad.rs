@@ -171,3 +171,24 @@ fn unknown_layer_is_an_input_error() {
     assert_eq!(e.exit_code(), 2);
     assert!(e.to_string().contains("block9_conv1"));
 }
+
+/// The backward pass applies a conv's ReLU mask inside the Gram gradient's product
+/// (`add_gradient_masked`): the same bits as the product followed by the mask on its own, over
+/// several row chunks, with outputs that are zero, negative and positive.
+#[test]
+fn the_fused_relu_mask_gives_the_same_bits_as_a_separate_one() {
+    use surftex::engine::gram::{add_gradient, add_gradient_masked, relu_mask};
+    let (n, c) = (2 * 1024 + 37, 24);
+    let f: Vec<f32> = (0..n * c).map(|i| if i % 11 == 3 { 0.0 } else { ((i as f32 * 0.37).sin() * 3.0).max(-0.5) }).collect();
+    let g = surftex::engine::Gram::of(&f, n, c);
+    let t = surftex::engine::Gram { channels: c, data: (0..c * c).map(|i| (i as f32 * 0.11).cos()).collect() };
+    let start: Vec<f32> = (0..n * c).map(|i| (i as f32 * 0.05).cos()).collect();
+    let mut a = start.clone();
+    add_gradient(&f, n, c, &g, &t, 0.7, &mut a);
+    relu_mask(&mut a, &f);
+    let mut b = start;
+    add_gradient_masked(&f, n, c, &g, &t, 0.7, &mut b);
+    assert!(f.iter().any(|&v| v == 0.0) && f.iter().any(|&v| v < 0.0) && f.iter().any(|&v| v > 0.0));
+    assert!(a.iter().zip(&f).all(|(&d, &y)| y > 0.0 || d == 0.0));
+    assert_eq!(a.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), b.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
+}

@@ -11,7 +11,7 @@
 
 use super::domain::Domain;
 use super::gemm::{col_blocks, matmul_col_blocks};
-use super::gram::{add_gradient, Gram};
+use super::gram::{add_gradient, add_gradient_masked, relu_mask, Gram};
 use super::network::{preprocess, preprocess_backward, Network, PackedConv, Stage};
 use super::{content, Engine, Loss, Objective};
 use crate::error::{Error, Result};
@@ -719,9 +719,20 @@ impl Engine for CpuEngine<'_> {
             let stage = &net.stages[i];
             let (n, c) = (self.domain.count(Self::out_level(stage)), net.channels(i));
             let mut gi = g.take().unwrap_or_else(|| self.buffers.take(n * c));
+            let is_conv = matches!(stage, Stage::Conv { .. });
+            let content_here = objective.content.is_some() && next_content > 0 && net.content[next_content - 1] == i;
+            // A conv's ReLU mask goes with its Gram gradient's product, chunk by chunk (one
+            // pass over `gi` and `f` fewer), unless a content term is still to be added here:
+            // the mask applies to the sum.
+            let mut masked = false;
             if next > 0 && net.chosen[next - 1] == i {
                 next -= 1;
-                add_gradient(&f, n, c, &grams[next], &targets[next], 1.0 / layers, &mut gi);
+                if is_conv && !content_here {
+                    add_gradient_masked(&f, n, c, &grams[next], &targets[next], 1.0 / layers, &mut gi);
+                    masked = true;
+                } else {
+                    add_gradient(&f, n, c, &grams[next], &targets[next], 1.0 / layers, &mut gi);
+                }
             }
             if let Some(ct) = &objective.content {
                 if next_content > 0 && net.content[next_content - 1] == i {
@@ -735,11 +746,9 @@ impl Engine for CpuEngine<'_> {
                 Stage::Conv { level, conv } => {
                     // In chunks, so that the mask is a vectorized select rather than a
                     // rayon split per element.
-                    gi.par_chunks_mut(1 << 14).zip(f.par_chunks(1 << 14)).for_each(|(d, y)| {
-                        for (d, &y) in d.iter_mut().zip(y) {
-                            *d = if y <= 0.0 { 0.0 } else { *d };
-                        }
-                    });
+                    if !masked {
+                        gi.par_chunks_mut(1 << 14).zip(f.par_chunks(1 << 14)).for_each(|(d, y)| relu_mask(d, y));
+                    }
                     self.buffers.give(f);
                     let dx = self.conv_backward(*level, &gi, conv);
                     self.buffers.give(gi);

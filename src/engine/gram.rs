@@ -52,6 +52,19 @@ impl Gram {
 /// Add to `df` (`n × c`) the gradient of `scale · mean((G − T)²)` w.r.t. the features `f`,
 /// where G = FᵀF/n: `df += f · (4·scale / (c²·n)) (G − T)` (G − T is symmetric).
 pub fn add_gradient(f: &[f32], n: usize, c: usize, g: &Gram, t: &Gram, scale: f64, df: &mut [f32]) {
+    add_gradient_then(f, n, c, g, t, scale, df, false)
+}
+
+/// [`add_gradient`], then the ReLU's mask of a conv output `f`: `df = 0` where `f <= 0`, on
+/// each chunk of rows right after its product, while the chunk is still in cache, instead of
+/// one more pass over both buffers (at 1024² a level-0 conv output is 184 MB). The same
+/// element operations as the product followed by a separate mask, so the same bits.
+pub fn add_gradient_masked(f: &[f32], n: usize, c: usize, g: &Gram, t: &Gram, scale: f64, df: &mut [f32]) {
+    add_gradient_then(f, n, c, g, t, scale, df, true)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn add_gradient_then(f: &[f32], n: usize, c: usize, g: &Gram, t: &Gram, scale: f64, df: &mut [f32], mask: bool) {
     let coef = 4.0 * scale / ((c * c) as f64 * n.max(1) as f64);
     let d: Vec<f32> = g.data.iter().zip(&t.data).map(|(a, b)| ((a - b) as f64 * coef) as f32).collect();
     let rows = 1024;
@@ -59,5 +72,16 @@ pub fn add_gradient(f: &[f32], n: usize, c: usize, g: &Gram, t: &Gram, scale: f6
     df[..n * c].par_chunks_mut(rows * c).zip(f[..n * c].par_chunks(rows * c)).for_each(|(dst, src)| {
         let m = src.len() / c;
         gemm::matmul_col_blocks(m, c, c, src, &d, dst, true, blocks);
+        if mask {
+            relu_mask(dst, src);
+        }
     });
+}
+
+/// The ReLU's backward on a gradient `d` of the conv output `y`: `d = 0` where `y <= 0`. A
+/// select, not a product: the same bits wherever it runs.
+pub fn relu_mask(d: &mut [f32], y: &[f32]) {
+    for (d, &y) in d.iter_mut().zip(y) {
+        *d = if y <= 0.0 { 0.0 } else { *d };
+    }
 }
