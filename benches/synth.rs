@@ -11,7 +11,8 @@
 //!   `make bench-synth-scaling`), the resolutions interleaved round by round so that the
 //!   machine's load falls alike on all of them; per resolution the median over rounds of each
 //!   round's median step, wall and CPU seconds, the engine's recompute plan and its predicted
-//!   peak, and the ratios to the first precompute.
+//!   peak, and the ratios to the first precompute. With `SCALING_RECOMPUTE=none` in the
+//!   environment every block is kept instead (the time the default plan's recomputation costs).
 //!
 //! Each prints one JSON line.
 
@@ -126,6 +127,10 @@ fn main() {
                 for (j, pre) in pres.iter().enumerate() {
                     // The engine synth builds by default (its plan where the memory suffices).
                     let mut engine = CpuEngine::new(&net, Domain::Surface(pre.tables())).unwrap();
+                    // SCALING_RECOMPUTE=none: every block kept (what recomputing costs).
+                    if std::env::var("SCALING_RECOMPUTE").is_ok_and(|v| v == "none") {
+                        engine.set_recompute(&[]);
+                    }
                     plans[j] = (engine.recompute().to_vec(), engine.peak_bytes());
                     let (w, c) = median_step(&mut engine, &targets, steps);
                     eprintln!("scaling: round {round}, {} texels: {w:.3} s/step wall, {c:.3} CPU", engine.locations());

@@ -20,6 +20,8 @@ bench-synth: $(WEIGHTS) $(SYNTH_VENV)/.torch-installed
 # SCALING_ROUNDS rounds with the resolutions interleaved, SCALING_STEPS timed steps each; wall
 # and CPU seconds per texel as ratios to the first resolution, with each engine's recompute
 # plan. See benches/synth_scaling.sh. 2048² needs ~4 GB and ~1 CPU-minute per step.
+# `SCALING_RECOMPUTE=none make bench-synth-scaling`: every block kept (what the default plan's
+# recomputation costs; needs more memory at 1024² and up).
 SCALING_RES    ?= 256 512 1024 2048
 SCALING_STEPS  ?= 2
 SCALING_ROUNDS ?= 3
