@@ -26,8 +26,16 @@
 //! 3. **Precompute time** on bunny at `PRECOMPUTE_RES`² (default 1024, 6 levels): the old rule
 //!    and the new one, alternating, best of `PRECOMPUTE_REPS` (default 3) each, wall and CPU
 //!    seconds (CPU time is the steadier figure on a shared machine), as ratios.
+//! 4. **Precompute time against the product before issue 11** (`precompute-base`, not in the
+//!    default parts; `make bench-precompute-base` builds the base's binaries from commit
+//!    80e17c3, the parent of issue 11's first commit, and runs it): bunny at
+//!    `PRECOMPUTE_RES`², 6 levels, each product's own `unwrap` (not timed) and `precompute`
+//!    binary into a fresh cache, base / head (smooth, its default) / head `--tangents paper`
+//!    alternating in every round, best of `PRECOMPUTE_REPS`: wall and child CPU seconds, CPU
+//!    per texel (the head's unwrap format 4 has more texels), as ratios to the base.
 //!
-//! `SEAMS_PARTS` (default `seams,dots,precompute`) picks the parts to run.
+//! `SEAMS_PARTS` (default `seams,dots,precompute`; also `precompute-base`) picks the parts to
+//! run. `DOTS_TANGENTS` is the dots part's `--tangents` rule (default the product's, smooth).
 //!
 //! Environment: `SEAMS_MESHES` (comma-separated names under assets/meshes, default
 //! spot,stanford-bunny,fandisk,rocker-arm), `SEAMS_STYLE` (default pebbles.jpg),
@@ -52,6 +60,26 @@ fn cpu_seconds() -> f64 {
     let f: Vec<&str> = s.rsplit(')').next().unwrap_or("").split_whitespace().collect();
     let tick = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
     (tick(11) + tick(12)) / 100.0
+}
+
+/// CPU seconds (user + system) of this process's waited-for children so far.
+fn child_cpu_seconds() -> f64 {
+    let s = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let f: Vec<&str> = s.rsplit(')').next().unwrap_or("").split_whitespace().collect();
+    let tick = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
+    (tick(13) + tick(14)) / 100.0
+}
+
+/// Run a product binary, its one JSON line parsed (panics with its stderr on failure), with the
+/// wall and child CPU seconds it took.
+fn run_json(bin: &Path, args: &[&str]) -> (serde_json::Value, f64, f64) {
+    let (t, cpu) = (Instant::now(), child_cpu_seconds());
+    let o = std::process::Command::new(bin).args(args).output().unwrap_or_else(|e| panic!("{}: {e}", bin.display()));
+    let (wall, cpu) = (t.elapsed().as_secs_f64(), child_cpu_seconds() - cpu);
+    assert!(o.status.success(), "{} {args:?}: {}", bin.display(), String::from_utf8_lossy(&o.stderr));
+    let line = String::from_utf8_lossy(&o.stdout);
+    let j = serde_json::from_str(line.lines().rev().find(|l| l.starts_with('{')).unwrap_or("{}")).unwrap_or_else(|e| panic!("{}: {e}: {line}", bin.display()));
+    (j, wall, cpu)
 }
 
 fn env(name: &str, default: &str) -> String {
@@ -79,10 +107,6 @@ fn unwrapped_before(assets: &Path, name: &str, res: u32) -> Mesh {
     let obj = dir.path().join("mesh.obj");
     surftex::mesh::export::write_obj(&obj, &out).expect("write obj");
     surftex::mesh::load(&obj).expect("load unwrapped mesh")
-}
-
-fn tables(mesh: &Mesh, res: u32, rule: BorderRule, dest: &Path) -> PathBuf {
-    tables_with(mesh, res, rule, TangentRule::Paper, dest)
 }
 
 fn tables_with(mesh: &Mesh, res: u32, rule: BorderRule, tangents: TangentRule, dest: &Path) -> PathBuf {
@@ -191,6 +215,9 @@ fn main() {
     let dot_seeds: Vec<u64> = env("DOTS_SEEDS", "0,1,2").split(',').map(|v| v.trim().parse().expect("DOTS_SEEDS: comma-separated seeds")).collect();
     let dot_res: u32 = env("DOTS_RES", "128").parse().unwrap();
     let dot_scale: f64 = env("DOTS_STYLE_SCALE", "1").parse().unwrap();
+    // The dots part's `--tangents` rule (default the product's, smooth; `paper` is the rule
+    // stop 11's and stop 12's dot figures were measured with).
+    let dot_tangents = TangentRule::parse_spec(&env("DOTS_TANGENTS", &TangentRule::default().spec())).expect("DOTS_TANGENTS: a --tangents rule");
     let dots_keep = std::env::var_os("DOTS_KEEP").map(PathBuf::from);
     let parts = env("SEAMS_PARTS", "seams,dots,precompute");
     let meshes = if parts.contains("seams") { env("SEAMS_MESHES", "spot,stanford-bunny,fandisk,rocker-arm") } else { String::new() };
@@ -262,13 +289,15 @@ fn main() {
         assets.join("styles").join(&dots_exemplar)
     };
     let mut dot_shapes: Vec<dots::Shapes> = Vec::new();
+    // Per mesh, each dot's orientation against the frame and the UV map (`dots::orientations`).
+    let mut dot_orient: Vec<Vec<dots::Orientation>> = Vec::new();
     let mut dot_cpu = 0.0;
     for (label, mesh) in dot_meshes {
         let dir = w.join(format!("dots-{}", dot_rows.len()));
         std::fs::create_dir_all(&dir).unwrap();
         let kept = |keep: &Path, seed: u64| keep.join(format!("{}-seed{seed}", label.replace(' ', "-")));
         let t = match (&dots_from, &mesh) {
-            (None, Some(mesh)) => tables(mesh, dot_res, BorderRule::Continue, &dir.join("tables.stp")),
+            (None, Some(mesh)) => tables_with(mesh, dot_res, BorderRule::Continue, dot_tangents, &dir.join("tables.stp")),
             _ => {
                 let from = dots_from.as_ref().unwrap();
                 let seed = dot_seeds.iter().find(|&&seed| kept(from, seed).join("tables.stp").is_file()).unwrap_or_else(|| panic!("DOTS_FROM: no kept texture of {label}"));
@@ -277,6 +306,7 @@ fn main() {
         };
         let pre = Precompute::open(&t).unwrap();
         let (mut parts, mut secs) = (Vec::new(), 0.0);
+        let mut orient = Vec::new();
         let mut seeds_used = Vec::new();
         for &seed in &dot_seeds {
             if dots_from.as_ref().is_some_and(|from| !kept(from, seed).is_dir()) {
@@ -294,6 +324,7 @@ fn main() {
             };
             let (_, img, _) = surftex::measure::load_textured(&s).unwrap();
             parts.push(dots::shapes_of_texture(&pre, &img).unwrap());
+            orient.extend(dots::orientations(&pre, &img).unwrap());
             if let (Some(keep), None) = (&dots_keep, &dots_from) {
                 // The output, its tables (`inspect DIR --dots DIR/tables.stp` measures it again)
                 // and what the measure saw in the texture, to look at.
@@ -313,11 +344,12 @@ fn main() {
         let pooled = dots::Shapes::pool(&parts);
         dot_rows.push((label, pooled.measure(), secs));
         dot_shapes.push(pooled);
+        dot_orient.push(orient);
     }
     let dots_json = if let Some((_, f, _)) = dot_rows.last().filter(|_| !dot_rows.is_empty()) {
         let f = *f;
         let flat_aspects = dot_shapes.last().unwrap().aspects();
-        println!("dots (exemplar {dots_exemplar}, {dot_steps} steps, {dot_res}², style scale {dot_scale}, seeds {dot_seeds:?} pooled; synthesis {dot_cpu:.0} CPU s):");
+        println!("dots (exemplar {dots_exemplar}, {dot_steps} steps, {dot_res}², style scale {dot_scale}, tangents {}, unwrap format {}, seeds {dot_seeds:?} pooled; synthesis {dot_cpu:.0} CPU s):", dot_tangents.spec(), unwrap::FORMAT_VERSION);
         println!("      {:<14} {:>8} {:>5} {:>14} {:>15} {:>12} {:>10} {:>10} {:>17} {:>8}", "mesh", "textures", "dots", "median aspect", "95% CI", "mean radius", "radius cv", "− flat", "− flat 95% CI", "synth s");
         let mut curved = Vec::new();
         for ((label, d, secs), shapes) in dot_rows.iter().zip(&dot_shapes) {
@@ -340,13 +372,65 @@ fn main() {
                 println!("      {label} dots {kind}: {} dots, median aspect {m:.3}, − flat {:+.3} (95% CI {:+.3}..{:+.3})", a.len(), m - f.median_aspect, diff[0], diff[1]);
             }
         }
+        // Where the dots stretch: the major axis against the tangent frame's T, the UV axes and
+        // the UV map's major stretch at each dot's centre (angles folded into 0..90°; with no
+        // relation a third of the angles lie within 30° of each, and a third of the axes
+        // within 15° of a UV axis), over the dots elongated enough for an axis to mean
+        // something; the UV map's anisotropy there; and the dots of a single dot's size (radius
+        // within ±25 % of the flat grid's median), where merged pairs are left out.
+        let flat_radius = {
+            let mut r: Vec<f64> = dot_shapes.last().unwrap().dots.iter().map(|d| d.radius).collect();
+            r.sort_by(f64::total_cmp);
+            r.get(r.len() / 2).copied().unwrap_or(f64::NAN)
+        };
+        let med = |mut v: Vec<f64>| {
+            v.retain(|x| x.is_finite());
+            v.sort_by(f64::total_cmp);
+            v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+        };
+        let share = |v: &[&dots::Orientation], keep: &dyn Fn(&dots::Orientation) -> bool| v.iter().filter(|o| keep(o)).count() as f64 / v.len().max(1) as f64 * 100.0;
+        println!("      where dots stretch, dots of aspect >= 1.2 (angles of the major axis; share within 30°, 33 % if unrelated; UV axis: within 15° of u or v, 33 % if unrelated):");
+        let single_aspects: Vec<Vec<f64>> = dot_shapes.iter().map(|s| {
+            let mut a: Vec<f64> = s.dots.iter().filter(|d| (d.radius / flat_radius - 1.0).abs() <= 0.25).map(|d| d.aspect).collect();
+            a.sort_by(f64::total_cmp);
+            a
+        }).collect();
+        for (((label, _, _), o), single) in dot_rows.iter().zip(&dot_orient).zip(&single_aspects) {
+            let el: Vec<&dots::Orientation> = o.iter().filter(|o| o.dot.aspect >= 1.2).collect();
+            let aniso = med(o.iter().map(|o| o.uv_anisotropy).collect());
+            let (lo, hi): (Vec<&dots::Orientation>, Vec<&dots::Orientation>) = o.iter().partition(|o| o.uv_anisotropy < aniso);
+            let diff = dots::median_difference_ci(single, single_aspects.last().unwrap());
+            println!(
+                "      {label:<14} {} of {} dots: to T median {:.0}° ({:.0} % < 30°), UV axis {:.0} %, to the UV stretch median {:.0}° ({:.0} % < 30°); UV anisotropy at centres median {aniso:.3} (p90 {:.3}), texel area/median {:.2}; aspect below/above that anisotropy {:.3} / {:.3}; single-size dots {} median aspect {:.3} (− flat's {:+.3}, 95% CI {:+.3}..{:+.3})",
+                el.len(), o.len(),
+                med(el.iter().map(|o| o.to_tangent).collect()), share(&el, &|o| o.to_tangent < 30.0),
+                share(&el, &|o| o.to_u.min(90.0 - o.to_u) < 15.0),
+                med(el.iter().map(|o| o.to_stretch).collect()), share(&el, &|o| o.to_stretch < 30.0),
+                { let mut v: Vec<f64> = o.iter().map(|o| o.uv_anisotropy).collect(); v.sort_by(f64::total_cmp); v.get(v.len() * 9 / 10).copied().unwrap_or(f64::NAN) },
+                med(o.iter().map(|o| o.uv_area).collect()),
+                med(lo.iter().map(|o| o.dot.aspect).collect()), med(hi.iter().map(|o| o.dot.aspect).collect()),
+                single.len(), dots::median(single), dots::median(single) - dots::median(single_aspects.last().unwrap()), diff[0], diff[1]
+            );
+        }
+        // The exemplar's own dots through the same measure: the exemplar laid on a flat grid at
+        // one exemplar pixel per texel (the scale style scale 1 asks the synthesis for).
+        {
+            let img = synth::image_io::load_style(&dots_style, 1.0).expect("dot exemplar");
+            let dir = w.join("dots-exemplar");
+            std::fs::create_dir_all(&dir).unwrap();
+            let params = Params { width: img.width as u32, height: img.height as u32, levels: 1, tangents: TangentRule::default() };
+            let c = precompute::compute_with(&precompute::shapes::grid(32, 1.0), &params, BorderRule::Continue).expect("precompute");
+            let t = file::write(&dir.join("tables.stp"), "bench", "bench", &params, &c).expect("write tables");
+            let m = dots::of_texture(&Precompute::open(&t).unwrap(), &img).unwrap();
+            println!("      the exemplar itself on the flat grid at 1 pixel per texel: {} dots, median aspect {:.3} ({:.3}..{:.3}), mean radius {:.2}, radius cv {:.3}", m.dots, m.median_aspect, m.aspect_ci[0], m.aspect_ci[1], m.mean_radius, m.radius_cv);
+        }
         for ((label, c, _), shapes) in dot_rows[..dot_rows.len() - 1].iter().zip(&dot_shapes) {
             let diff = dots::median_difference_ci(&shapes.aspects(), &flat_aspects);
             let verdict = if diff[0] >= -0.05 && diff[1] <= 0.05 { "met (interval inside ±0.05)" } else if diff[0] > 0.05 || diff[1] < -0.05 { "not met (interval outside ±0.05)" } else { "not resolved (interval straddles ±0.05)" };
             println!("dot aspect {label}: curved − flat = {:+.3} (95% CI {:+.3}..{:+.3}; goal within ±0.05: {verdict}); radius cv curved/flat = {:.2}x", c.median_aspect - f.median_aspect, diff[0], diff[1], c.radius_cv / f.radius_cv);
         }
         serde_json::json!({
-            "exemplar": dots_exemplar, "seeds": dot_seeds, "synth_cpu_seconds": dot_cpu, "steps": dot_steps, "resolution": dot_res, "style_scale": dot_scale,
+            "exemplar": dots_exemplar, "tangents": dot_tangents.spec(), "unwrap_format": unwrap::FORMAT_VERSION, "seeds": dot_seeds, "synth_cpu_seconds": dot_cpu, "steps": dot_steps, "resolution": dot_res, "style_scale": dot_scale,
             "curved": curved,
             "flat": f.json(),
         })
@@ -356,7 +440,7 @@ fn main() {
 
     // 3. Precompute time, old rule vs new, alternating.
     let (mut best, mut best_cpu) = ([f64::NAN; 2], [f64::NAN; 2]);
-    if parts.contains("precompute") {
+    if parts.split(',').any(|p| p == "precompute") {
         let bunny = unwrapped(&assets, &cache, "stanford-bunny", pre_res);
         let params = Params { width: pre_res, height: pre_res, levels: 6, tangents: TangentRule::Paper };
         (best, best_cpu) = ([f64::INFINITY; 2], [f64::INFINITY; 2]);
@@ -377,5 +461,49 @@ fn main() {
             best[0], best_cpu[0], best[1], best_cpu[1], best[1] / best[0], best_cpu[1] / best_cpu[0]
         );
     }
-    println!("{}", serde_json::json!({"seams": rows, "dots": dots_json, "precompute_seconds": {"old": best[0], "new": best[1], "old_cpu": best_cpu[0], "new_cpu": best_cpu[1]}, "total_seconds": started.elapsed().as_secs_f64()}));
+
+    // 4. Precompute time, the product before issue 11 vs the head, through the binaries
+    // (`make bench-precompute-base` builds the base's; `PRECOMPUTE_BASE_BIN` is their folder):
+    // each product unwraps the bunny its own way (the base's unwrap format 2, the head's 4;
+    // not timed), then precomputes it into a fresh cache, the three variants alternating in
+    // every round: base (its default tangent rule, paper), head (its default, smooth), head
+    // with `--tangents paper` (the tangent rule's share). Best of `PRECOMPUTE_REPS` each.
+    let mut base_json = serde_json::Value::Null;
+    if parts.split(',').any(|p| p == "precompute-base") {
+        let base_bin = PathBuf::from(std::env::var("PRECOMPUTE_BASE_BIN").expect("PRECOMPUTE_BASE_BIN: the folder of the base's unwrap and precompute binaries (make bench-precompute-base)"));
+        let head_bin = PathBuf::from(env("SURFTEX_BIN", &root.join("target/release").to_string_lossy()));
+        let bunny = assets.join("meshes/stanford-bunny.obj");
+        let res = pre_res.to_string();
+        let unwrap_with = |bin: &Path, cache: &Path| -> String {
+            let (j, _, _) = run_json(&bin.join("unwrap"), &[bunny.to_str().unwrap(), "--resolution", res.as_str(), "--cache-dir", cache.to_str().unwrap()]);
+            j["obj"].as_str().expect("unwrap: obj").to_string()
+        };
+        // The base's unwrap goes to a cache of its own (its format's entries beside the head's
+        // would be harmless, but keep the head's cache as the head's).
+        let base_cache = w.join("base-cache");
+        let (base_obj, head_obj) = (unwrap_with(&base_bin, &base_cache), unwrap_with(&head_bin, &cache));
+        let variants: [(&str, &Path, &str, &[&str]); 3] = [("base (80e17c3, paper)", base_bin.as_path(), base_obj.as_str(), &[]), ("head (smooth)", head_bin.as_path(), head_obj.as_str(), &[]), ("head --tangents paper", head_bin.as_path(), head_obj.as_str(), &["--tangents", "paper"])];
+        let (mut wall, mut cpu, mut texels) = ([f64::INFINITY; 3], [f64::INFINITY; 3], [0u64; 3]);
+        for rep in 0..pre_reps {
+            for (i, (_, bin, obj, extra)) in variants.iter().enumerate() {
+                let fresh = w.join(format!("pre-{rep}-{i}"));
+                let mut args: Vec<&str> = vec![*obj, "--resolution", res.as_str(), "--levels", "6", "--cache-dir", fresh.to_str().unwrap()];
+                args.extend_from_slice(extra);
+                let (j, t, c) = run_json(&bin.join("precompute"), &args);
+                assert_eq!(j["reused"].as_bool(), Some(false), "a fresh cache reused an entry");
+                (wall[i], cpu[i], texels[i]) = (wall[i].min(t), cpu[i].min(c), j["texels"].as_u64().unwrap_or(0));
+                std::fs::remove_dir_all(&fresh).ok();
+            }
+        }
+        let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+        println!("precompute bunny {pre_res}², 6 levels, binaries, fresh cache each, alternating, best of {pre_reps} (load average now {}):", load.split(' ').take(3).collect::<Vec<_>>().join(" "));
+        println!("      {:<24} {:>9} {:>8} {:>8} {:>13} | {:>8} {:>8} {:>14}", "product", "texels", "wall s", "CPU s", "CPU µs/texel", "wall/base", "CPU/base", "CPU/texel /base");
+        let per = |i: usize| cpu[i] / texels[i] as f64 * 1e6;
+        for (i, (label, ..)) in variants.iter().enumerate() {
+            println!("      {:<24} {:>9} {:>8.2} {:>8.2} {:>13.2} | {:>8.3}x {:>8.3}x {:>13.3}x", label, texels[i], wall[i], cpu[i], per(i), wall[i] / wall[0], cpu[i] / cpu[0], per(i) / per(0));
+        }
+        println!("precompute head vs base: CPU {:.3}x, wall {:.3}x, CPU per texel {:.3}x (goal <= 1.10x); tangent rule smooth vs paper on the head: CPU {:.3}x, wall {:.3}x", cpu[1] / cpu[0], wall[1] / wall[0], per(1) / per(0), cpu[1] / cpu[2], wall[1] / wall[2]);
+        base_json = serde_json::json!({"labels": variants.iter().map(|v| v.0).collect::<Vec<_>>(), "texels": texels, "wall": wall, "cpu": cpu});
+    }
+    println!("{}", serde_json::json!({"seams": rows, "dots": dots_json, "precompute_seconds": {"old": best[0], "new": best[1], "old_cpu": best_cpu[0], "new_cpu": best_cpu[1]}, "precompute_base": base_json, "total_seconds": started.elapsed().as_secs_f64()}));
 }

@@ -13,3 +13,27 @@ DOTS_EXEMPLAR ?= generated
 bench-seams: $(WEIGHTS)
 	SEAMS_STEPS=$(SEAMS_STEPS) DOTS_STEPS=$(DOTS_STEPS) DOTS_RES=$(DOTS_RES) DOTS_STYLE_SCALE=$(DOTS_STYLE_SCALE) DOTS_SEEDS=$(DOTS_SEEDS) DOTS_EXEMPLAR=$(DOTS_EXEMPLAR) ASSETS=$(ASSETS) CACHE=$(CACHE) WEIGHTS=$(WEIGHTS) \
 	  nice -n 5 $(CARGO) bench -q --bench seams
+
+# Precompute time of the head against the product before issue 11's work began (commit
+# PRECOMPUTE_BASE, the parent of issue 11's first commit a1a1a6f): that commit's `unwrap` and
+# `precompute` are built from `git archive` into $(PRECOMPUTE_BASE_DIR) against this tree's
+# target dir (its dependencies are the same versions, so only the old crate compiles; its
+# binaries overwrite target/release's, so the head's are rebuilt right after), then
+# benches/seams.rs part `precompute-base` runs base / head / head --tangents paper alternating
+# (bunny PRECOMPUTE_RES², 6 levels, best of PRECOMPUTE_REPS).
+PRECOMPUTE_BASE ?= 80e17c3
+PRECOMPUTE_BASE_DIR ?= $(CACHE)/base-$(PRECOMPUTE_BASE)
+PRECOMPUTE_RES  ?= 1024
+PRECOMPUTE_REPS ?= 3
+$(PRECOMPUTE_BASE_DIR)/bin/precompute:
+	rm -rf $(PRECOMPUTE_BASE_DIR)/src && mkdir -p $(PRECOMPUTE_BASE_DIR)/src $(PRECOMPUTE_BASE_DIR)/bin
+	git archive $(PRECOMPUTE_BASE) | tar -x -C $(PRECOMPUTE_BASE_DIR)/src
+	CARGO_TARGET_DIR=$(abspath $(BIN)/..) $(CARGO) build --release --locked --manifest-path $(PRECOMPUTE_BASE_DIR)/src/Cargo.toml --bin unwrap --bin precompute
+	cp $(BIN)/unwrap $(PRECOMPUTE_BASE_DIR)/bin/unwrap.tmp && mv $(PRECOMPUTE_BASE_DIR)/bin/unwrap.tmp $(PRECOMPUTE_BASE_DIR)/bin/unwrap
+	cp $(BIN)/precompute $(PRECOMPUTE_BASE_DIR)/bin/precompute.tmp && mv $(PRECOMPUTE_BASE_DIR)/bin/precompute.tmp $(PRECOMPUTE_BASE_DIR)/bin/precompute
+	rm -rf $(PRECOMPUTE_BASE_DIR)/src
+.PHONY: bench-precompute-base
+bench-precompute-base: $(PRECOMPUTE_BASE_DIR)/bin/precompute
+	$(CARGO) build --release --bins
+	SEAMS_PARTS=precompute-base PRECOMPUTE_BASE_BIN=$(abspath $(PRECOMPUTE_BASE_DIR)/bin) PRECOMPUTE_RES=$(PRECOMPUTE_RES) PRECOMPUTE_REPS=$(PRECOMPUTE_REPS) ASSETS=$(ASSETS) CACHE=$(CACHE) WEIGHTS=$(WEIGHTS) \
+	  nice -n 5 $(CARGO) bench -q --bench seams

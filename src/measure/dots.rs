@@ -132,20 +132,35 @@ fn eigenvector(a: [[f64; 3]; 3], l: f64) -> Option<DVec3> {
 /// Each texel weighs `weight`: its surface area (where the UV map is denser in one part of a
 /// dot than in another, the texels' count would pull the moments towards the dense part) times
 /// its coverage on the dot's edge ([`shapes_inside`]).
-fn flattened_covariance(positions: &[DVec3], members: &[usize], weight: &[f64]) -> Option<[f64; 3]> {
+fn flattened_covariance(positions: &[DVec3], members: &[usize], weight: &[f64]) -> Option<Flattened> {
     let c3 = covariance(members.iter().zip(weight).map(|(&t, &w)| (positions[t], w)));
     let e3 = eigen3(c3);
     let n = eigenvector(c3, e3[2])?;
     let k: f64 = weight.iter().sum();
     let mean: DVec3 = members.iter().zip(weight).map(|(&t, &w)| positions[t] * w).sum::<DVec3>() / k;
-    let centre = members.iter().map(|&t| positions[t]).min_by(|a, b| a.distance_squared(mean).total_cmp(&b.distance_squared(mean)))?;
+    let centre_texel = *members.iter().min_by(|&&a, &&b| positions[a].distance_squared(mean).total_cmp(&positions[b].distance_squared(mean)))?;
+    let centre = positions[centre_texel];
     let flat = members.iter().zip(weight).map(|(&t, &w)| {
         let d = positions[t] - centre;
         let tan = d - n * n.dot(d);
         let l = tan.length();
         (if l > 0.0 { tan * (d.length() / l) } else { DVec3::ZERO }, w)
     });
-    Some(eigen3(covariance(flat)))
+    let c = covariance(flat);
+    let eigenvalues = eigen3(c);
+    // A round dot's λ1 = λ2 has no axis: zero, and [`orientations`] leaves it out.
+    let axis = if eigenvalues[0] > eigenvalues[1] { eigenvector(c, eigenvalues[0]).unwrap_or(DVec3::ZERO) } else { DVec3::ZERO };
+    Some(Flattened { eigenvalues, axis, centre: centre_texel })
+}
+
+/// What [`flattened_covariance`] finds of one dot.
+struct Flattened {
+    /// λ1 ≥ λ2 ≥ λ3 (λ3 ≈ 0: the flattened points lie in a plane).
+    eigenvalues: [f64; 3],
+    /// The major axis (λ1's eigenvector, unit, world), zero where λ1 = λ2.
+    axis: DVec3,
+    /// The texel nearest the weighted mean.
+    centre: usize,
 }
 
 /// Eigenvalues of a symmetric 3×3 matrix, descending (the closed trigonometric form; one 3×3
@@ -281,6 +296,11 @@ pub struct Dot {
     /// How many charts its counted texels lie in (> 1: a seam crosses it; 1 where the charts
     /// are not known).
     pub charts: usize,
+    /// The direction it is longest in: the flattened shape's major axis (unit, world; zero
+    /// for a dot exactly round), to tell what it stretches along ([`orientations`]).
+    pub axis: DVec3,
+    /// Its centre: the texel nearest the weighted mean of its texels.
+    pub centre: usize,
 }
 
 /// The dots of one texture (or of several pooled, [`Shapes::pool`]) before they are summed up
@@ -325,7 +345,7 @@ impl Shapes {
 }
 
 /// The median of sorted values (the upper one of an even count, as [`Shapes::measure`]).
-fn median(sorted: &[f64]) -> f64 {
+pub fn median(sorted: &[f64]) -> f64 {
     if sorted.is_empty() { f64::NAN } else { sorted[sorted.len() / 2] }
 }
 
@@ -406,8 +426,8 @@ pub fn shapes_inside(positions: &[DVec3], offsets: &[u32], neighbours: &[u32], c
         for &t in &members {
             weight[t] = 0.0;
         }
-        let Some(e) = flattened_covariance(positions, &members, &w) else { continue };
-        dots.push(Dot { aspect: (e[0] / e[1]).sqrt(), radius: 2.0 * (e[0] * e[1]).sqrt().sqrt() / s, charts: charts.len() });
+        let Some(Flattened { eigenvalues: e, axis, centre }) = flattened_covariance(positions, &members, &w) else { continue };
+        dots.push(Dot { aspect: (e[0] / e[1]).sqrt(), radius: 2.0 * (e[0] * e[1]).sqrt().sqrt() / s, charts: charts.len(), axis, centre });
     }
     Shapes { dots, threshold: seg.threshold, dark_dots: seg.dark_dots, textures: 1 }
 }
@@ -572,4 +592,92 @@ pub fn mask(pre: &crate::precompute::Precompute, img: &crate::synth::image_io::R
         data[i..i + 3].copy_from_slice(&colour[k]);
     }
     Ok(crate::synth::image_io::Rgb { width: w, height: h, data })
+}
+
+/// The UV map of face `f` at W×H pixels as its Jacobian: the world vectors one pixel step along
+/// x and along y spans on the face (`None` for a face without UV or surface area).
+pub fn pixel_jacobian(mesh: &crate::mesh::Mesh, f: usize, width: u32, height: u32) -> Option<[DVec3; 2]> {
+    let [a, b, c] = mesh.triangles.get(f)?.map(|v| mesh.positions[v as usize]);
+    let [p, q, r] = mesh.uv_triangles.get(f)?.map(|v| mesh.uvs[v as usize] * glam::DVec2::new(width as f64, height as f64));
+    let (e1, e2, d1, d2) = (b - a, c - a, q - p, r - p);
+    let det = d1.x * d2.y - d2.x * d1.y;
+    if det == 0.0 || !det.is_finite() || e1.cross(e2).length_squared() == 0.0 {
+        return None;
+    }
+    // J·d1 = e1, J·d2 = e2, so J = [e1 e2]·[d1 d2]⁻¹, column by column.
+    Some([(e1 * d2.y - e2 * d1.y) / det, (e2 * d1.x - e1 * d2.x) / det])
+}
+
+/// The singular values σ1 ≥ σ2 of a pixel Jacobian (world units per pixel) and σ1's direction
+/// on the surface (unit, world): where a step of one pixel spans the most surface.
+pub fn stretch(j: [DVec3; 2]) -> (f64, f64, DVec3) {
+    let (p, q, r) = (j[0].length_squared(), j[1].length_squared(), j[0].dot(j[1]));
+    let (mid, rad) = ((p + q) / 2.0, (((p - q) / 2.0).powi(2) + r * r).sqrt());
+    let (l1, l2) = (mid + rad, (mid - rad).max(0.0));
+    // (r, l1 − p) is l1's eigenvector of the Gram matrix [[p, r], [r, q]]; with r = 0 the
+    // longer of the two columns.
+    let v = if r.abs() > 1e-300 { j[0] * r + j[1] * (l1 - p) } else if p >= q { j[0] } else { j[1] };
+    (l1.sqrt(), l2.sqrt(), v.normalize_or_zero())
+}
+
+/// Where one dot stretches, against what could stretch it: its major axis's angle, folded into
+/// [0°, 90°] (a line has no sign), to its centre texel's tangent T (0°: along T, 90°: along B),
+/// to the image's x axis as the centre's face lays it on the surface (0° or 90°: along a UV
+/// axis), and to the direction one pixel step spans the most surface there (the UV map's
+/// major stretch); and that map's anisotropy σ1/σ2 (1: conformal) and scale σ1·σ2 over the
+/// layout's median (texel area against the median texel's; 1 at the median density).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Orientation {
+    pub dot: Dot,
+    pub to_tangent: f64,
+    pub to_u: f64,
+    pub to_stretch: f64,
+    pub uv_anisotropy: f64,
+    pub uv_area: f64,
+}
+
+/// The angle in degrees between two lines (unsigned directions), in [0, 90]; NaN for a zero
+/// vector.
+pub fn line_angle(a: DVec3, b: DVec3) -> f64 {
+    let (la, lb) = (a.length(), b.length());
+    if la == 0.0 || lb == 0.0 {
+        return f64::NAN;
+    }
+    (a.dot(b).abs() / (la * lb)).clamp(0.0, 1.0).acos().to_degrees()
+}
+
+/// [`shapes_of_texture`]'s dots with their [`Orientation`] (dots without an axis left out).
+pub fn orientations(pre: &crate::precompute::Precompute, img: &crate::synth::image_io::Rgb) -> crate::error::Result<Vec<Orientation>> {
+    use crate::error::Error;
+    let o = OnTexels::read(pre, img)?;
+    let shapes = shapes_inside(&o.positions, &o.offsets, &o.neighbours, &o.colours, o.s, &o.counted, &o.at_boundary, &o.area, &o.chart);
+    let frame = pre.get::<f32>("texel_frame")?;
+    let face = pre.get::<u32>("texel_triangle")?;
+    if frame.len() != 9 * o.positions.len() {
+        return Err(Error::input(pre.path(), "texel_frame does not match the texels"));
+    }
+    let mesh = pre.mesh();
+    let t = pre.tables();
+    let mut areas: Vec<f64> = o.area.clone();
+    areas.sort_by(f64::total_cmp);
+    let median_area = areas.get(areas.len() / 2).copied().unwrap_or(1.0);
+    Ok(shapes
+        .dots
+        .into_iter()
+        .filter(|d| d.axis != DVec3::ZERO)
+        .filter_map(|dot| {
+            let c = dot.centre;
+            let tangent = DVec3::new(frame[9 * c] as f64, frame[9 * c + 1] as f64, frame[9 * c + 2] as f64);
+            let j = pixel_jacobian(&mesh, face[c] as usize, t.width, t.height)?;
+            let (s1, s2, major) = stretch(j);
+            Some(Orientation {
+                dot,
+                to_tangent: line_angle(dot.axis, tangent),
+                to_u: line_angle(dot.axis, j[0]),
+                to_stretch: line_angle(dot.axis, major),
+                uv_anisotropy: s1 / s2,
+                uv_area: s1 * s2 / median_area,
+            })
+        })
+        .collect())
 }
