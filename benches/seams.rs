@@ -9,7 +9,8 @@
 //!    rule's seam step comes from ([`breakdown`]): by the texel footprint of the faces read and
 //!    by the edge's dihedral angle.
 //! 2. **Dot measure** (`surftex::measure::dots`) of a dot exemplar synthesized on closed
-//!    curved meshes (`DOTS_MESHES`, default spot,cheburashka) and on a flat isometric grid (a
+//!    curved meshes (`DOTS_MESHES`, default spot,cheburashka; `prism`: an open prism unrolled
+//!    isometrically, curved without Gaussian curvature) and on a flat isometric grid (a
 //!    unit square, UV = xy) through the same chain, at `DOTS_RES`² (default 128), style scale
 //!    `DOTS_STYLE_SCALE` (default 1), `DOTS_STEPS` steps (default 200), one synthesis per seed
 //!    of `DOTS_SEEDS` (default 0,1,2), the dots of a mesh's textures pooled: median aspect
@@ -277,7 +278,16 @@ fn main() {
     let mut dot_meshes: Vec<(String, Option<Mesh>)> = Vec::new();
     if parts.contains("dots") {
         for name in env("DOTS_MESHES", "spot,cheburashka").split(',').filter(|s| !s.is_empty()) {
-            dot_meshes.push((name.to_string(), dots_from.is_none().then(|| unwrapped(&assets, &cache, name, dot_res))));
+            // `prism`: a curved surface without Gaussian curvature and with an isometric UV map
+            // (an open 64-sided prism, circumference = height, one chart unrolled, one seam):
+            // the control for whether surface curvature itself, or the charts' distortion and
+            // the sphere-like meshes' Gaussian curvature, stretches the dots.
+            let mesh = match name {
+                "prism" => precompute::shapes::prism(64, 32, 0.5 / std::f64::consts::PI, 1.0),
+                _ if dots_from.is_some() => Mesh::default(),
+                _ => unwrapped(&assets, &cache, name, dot_res),
+            };
+            dot_meshes.push((name.to_string(), dots_from.is_none().then_some(mesh)));
         }
         dot_meshes.push(("flat grid".to_string(), Some(precompute::shapes::grid(32, 1.0))));
     }
@@ -410,6 +420,21 @@ fn main() {
                 med(o.iter().map(|o| o.uv_area).collect()),
                 med(lo.iter().map(|o| o.dot.aspect).collect()), med(hi.iter().map(|o| o.dot.aspect).collect()),
                 single.len(), dots::median(single), dots::median(single) - dots::median(single_aspects.last().unwrap()), diff[0], diff[1]
+            );
+        }
+        // Dots a seam crosses: their axis against the nearest seam edge (0°: along the seam).
+        for ((label, _, _), o) in dot_rows.iter().zip(&dot_orient) {
+            let crossed: Vec<&dots::Orientation> = o.iter().filter(|o| o.dot.charts > 1).collect();
+            if crossed.is_empty() {
+                continue;
+            }
+            let el: Vec<&dots::Orientation> = crossed.iter().copied().filter(|o| o.dot.aspect >= 1.2).collect();
+            let (along, across): (Vec<&dots::Orientation>, Vec<&dots::Orientation>) = el.iter().copied().partition(|o| o.to_seam < 45.0);
+            println!(
+                "      {label:<14} dots a seam crosses: {} ({} of aspect >= 1.2): angle to the nearest seam edge median {:.0}° ({:.0} % < 30°, {:.0} % > 60°; 33 % each if unrelated), that edge {:.1} s from the centre (median); median aspect of those along / across the seam {:.3} ({}) / {:.3} ({})",
+                crossed.len(), el.len(), med(el.iter().map(|o| o.to_seam).collect()), share(&el, &|o| o.to_seam < 30.0), share(&el, &|o| o.to_seam > 60.0),
+                med(crossed.iter().map(|o| o.seam_distance).collect()),
+                med(along.iter().map(|o| o.dot.aspect).collect()), along.len(), med(across.iter().map(|o| o.dot.aspect).collect()), across.len()
             );
         }
         // The exemplar's own dots through the same measure: the exemplar laid on a flat grid at

@@ -3,6 +3,9 @@
 # mesh vs a flat grid; precompute time old vs new rule (bunny 1024²). See benches/seams.rs and
 # docs/measures.md. About 45 minutes on 2 shared cores with the defaults (SEAMS_STEPS=100), the
 # dots part (generated dense dot exemplar, 128², style scale 1, 200 steps, seeds 0,1,2 pooled, three meshes: 9 syntheses of 40–60 CPU s, about 7 CPU-minutes; 35–45 min wall at load 20) alone with SEAMS_PARTS=dots; 100 steps is where the seam ratio has mostly settled (fandisk, tied: 1.125 at 60, 1.121 at 120, 1.116 at 200 steps, UV-offset placement) within a run that fits a shared 2-core machine; the figures are in README.md.
+# DOTS_TANGENTS (the dots part's --tangents rule, default the product's: smooth) and DOTS_MESHES
+# (default spot,cheburashka; `prism` is the curved control without Gaussian curvature) pass
+# through the environment.
 SEAMS_STEPS ?= 100
 DOTS_STEPS  ?= 200
 DOTS_RES    ?= 128

@@ -215,3 +215,53 @@ fn generated_dot_exemplar_is_dense_deterministic_and_separated() {
     let closest = c.iter().enumerate().flat_map(|(i, p)| c[i + 1..].iter().map(move |q| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt())).fold(f64::INFINITY, f64::min);
     assert!(closest > 2.0 * e.radius + 2.0, "{closest}");
 }
+
+/// Where a dot stretches (`dots::orientations`, what the benchmark reads the curved meshes'
+/// excess aspect by): 2:1 ellipses painted with their long axis along world x on the flat grid
+/// (UV = xy, so x is the image's x axis; the paper rule's T is x there) must have their major
+/// axis along x, at 0° to T and to u; the same ellipses turned along y at 90° to both; and the
+/// grid's UV map is isotropic (anisotropy 1, texel area the median's). A pixel Jacobian
+/// stretched twice as far along one direction must give anisotropy 2 and that direction.
+#[test]
+fn dot_axes_follow_the_painted_elongation() {
+    let mesh = precompute::shapes::grid(8, 1.0);
+    let c = precompute::compute(&mesh, &Params { width: RES, height: RES, levels: 1, tangents: TangentRule::Paper }).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let params = Params { width: RES, height: RES, levels: 1, tangents: TangentRule::Paper };
+    let dest = dir.path().join("t.stp");
+    precompute::file::write(&dest, "k", "u", &params, &c).unwrap();
+    let pre = precompute::Precompute::open(&dest).unwrap();
+    let along_x = paint(&c, 2f64.sqrt(), |_| 5.0);
+    // The same ellipses with x and y swapped: long along y.
+    let s = c.texel_size[0];
+    let along_y: Vec<f32> = c
+        .texel_position
+        .iter()
+        .flat_map(|p| {
+            let (x, y) = (p.x / s, p.y / s);
+            let (dx, dy) = (x - ((x / 24.0).floor() * 24.0 + 12.0), y - ((y / 24.0).floor() * 24.0 + 12.0));
+            let a = 2f64.sqrt();
+            if (dy / (a * 5.0)).powi(2) + (dx * a / 5.0).powi(2) <= 1.0 { [0.1f32; 3] } else { [0.9f32; 3] }
+        })
+        .collect();
+    for (colours, expect) in [(along_x, 0.0), (along_y, 90.0)] {
+        let img = surftex::synth::image_io::dilated_texture(&pre.tables(), &colours);
+        let o = dots::orientations(&pre, &img).unwrap();
+        assert_eq!(o.len(), 16, "{o:?}");
+        for d in &o {
+            assert!((d.dot.aspect - 2.0).abs() < 0.15, "{d:?}");
+            assert!((d.to_tangent - expect).abs() < 5.0 && (d.to_u - expect).abs() < 5.0, "expected {expect}°: {d:?}");
+            assert!((d.uv_anisotropy - 1.0).abs() < 1e-6 && (d.uv_area - 1.0).abs() < 1e-6, "{d:?}");
+            assert!(d.to_stretch.is_finite());
+            // No seam on the grid: one chart, so no seam angle.
+            assert!(d.dot.charts == 1 && d.to_seam.is_nan() && d.seam_distance.is_nan(), "{d:?}");
+        }
+    }
+    // A Jacobian whose pixel step spans 2 along (1, 1, 0)/√2 and 1 along (−1, 1, 0)/√2.
+    let (a, b) = (glam::DVec3::new(1.0, 1.0, 0.0).normalize(), glam::DVec3::new(-1.0, 1.0, 0.0).normalize());
+    let j = [a * 2.0 * 0.6 + b * 0.8, a * 2.0 * -0.8 + b * 0.6];
+    let (s1, s2, major) = dots::stretch(j);
+    assert!((s1 - 2.0).abs() < 1e-9 && (s2 - 1.0).abs() < 1e-9, "{s1} {s2}");
+    assert!(dots::line_angle(major, a) < 1e-6, "{major}");
+    assert!((dots::line_angle(glam::DVec3::X, glam::DVec3::new(-1.0, 1.0, 0.0)) - 45.0).abs() < 1e-9);
+}

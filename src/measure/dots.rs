@@ -634,6 +634,11 @@ pub struct Orientation {
     pub to_stretch: f64,
     pub uv_anisotropy: f64,
     pub uv_area: f64,
+    /// For a dot a seam crosses ([`Dot::charts`] > 1): the angle to the seam edge nearest its
+    /// centre (0°: stretched along the seam, 90°: across it), and that edge's distance from
+    /// the centre in texel sizes; NaN for a dot inside one chart.
+    pub to_seam: f64,
+    pub seam_distance: f64,
 }
 
 /// The angle in degrees between two lines (unsigned directions), in [0, 90]; NaN for a zero
@@ -658,6 +663,27 @@ pub fn orientations(pre: &crate::precompute::Precompute, img: &crate::synth::ima
     }
     let mesh = pre.mesh();
     let t = pre.tables();
+    // The seam edges: manifold edges whose two faces lie in different charts.
+    let face_chart = pre.get::<u32>("mesh_face_chart")?;
+    let links = mesh.topology().links;
+    let mut seams: Vec<[DVec3; 2]> = Vec::new();
+    for (f, l) in links.iter().enumerate() {
+        for e in 0..3 {
+            if let Some((g, _)) = l[e].across() {
+                if (g as usize) > f && face_chart.get(g as usize) != face_chart.get(f) {
+                    let (a, b) = (mesh.triangles[f][e] as usize, mesh.triangles[f][(e + 1) % 3] as usize);
+                    seams.push([mesh.positions[a], mesh.positions[b]]);
+                }
+            }
+        }
+    }
+    let nearest_seam = |p: DVec3| {
+        seams.iter().map(|&[a, b]| {
+            let d = b - a;
+            let t = if d.length_squared() > 0.0 { ((p - a).dot(d) / d.length_squared()).clamp(0.0, 1.0) } else { 0.0 };
+            (p.distance(a + d * t), d)
+        }).min_by(|x, y| x.0.total_cmp(&y.0))
+    };
     let mut areas: Vec<f64> = o.area.clone();
     areas.sort_by(f64::total_cmp);
     let median_area = areas.get(areas.len() / 2).copied().unwrap_or(1.0);
@@ -670,6 +696,10 @@ pub fn orientations(pre: &crate::precompute::Precompute, img: &crate::synth::ima
             let tangent = DVec3::new(frame[9 * c] as f64, frame[9 * c + 1] as f64, frame[9 * c + 2] as f64);
             let j = pixel_jacobian(&mesh, face[c] as usize, t.width, t.height)?;
             let (s1, s2, major) = stretch(j);
+            let (to_seam, seam_distance) = match (dot.charts > 1).then(|| nearest_seam(o.positions[c])).flatten() {
+                Some((dist, d)) => (line_angle(dot.axis, d), dist / o.s),
+                None => (f64::NAN, f64::NAN),
+            };
             Some(Orientation {
                 dot,
                 to_tangent: line_angle(dot.axis, tangent),
@@ -677,6 +707,8 @@ pub fn orientations(pre: &crate::precompute::Precompute, img: &crate::synth::ima
                 to_stretch: line_angle(dot.axis, major),
                 uv_anisotropy: s1 / s2,
                 uv_area: s1 * s2 / median_area,
+                to_seam,
+                seam_distance,
             })
         })
         .collect())
