@@ -234,3 +234,48 @@ fn scales_run_is_cached_deterministic_and_resumable() {
     assert!(err.contains("pebbles.jpg") && err.contains("style image is"), "{err}");
     refused(&["--style-texel-size", "0.01", "--style-scale", "2"]);
 }
+
+/// The finest scale's milestones (pyramid.rs): counted in its own steps, the coarser scale
+/// untouched; absolute step counts, so a run whose last scale grows on `--resume` across a
+/// milestone gives the bytes of an uninterrupted one; other milestones are another run.
+#[test]
+fn finest_scale_milestones_are_resumable_across_a_grown_last_scale() {
+    let Some(w) = default_weights() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let cache = tmp.path().join("cache");
+    let t64 = cached_tables(&cache);
+    let rows = |d: &Path| -> Vec<String> { std::fs::read_to_string(d.join("loss.csv")).unwrap().lines().skip(1).map(String::from).collect() };
+
+    // Full rate throughout against halvings after the finest scale's steps 1 and 3: the same
+    // coarse scale and the finest scale's first two losses (steps 0 and 1 both run at the full
+    // rate; a row is the loss the step started from), then different losses.
+    let full = tmp.path().join("full");
+    synth(&t64, &w, &full, "3,5", "1", &["--milestones", ""]);
+    let a = tmp.path().join("a");
+    synth(&t64, &w, &a, "3,5", "1", &["--milestones", "1,3"]);
+    let (rf, ra) = (rows(&full), rows(&a));
+    assert_eq!(rf[..5], ra[..5]);
+    assert_ne!(rf[5..], ra[5..]);
+
+    // The default in a multi-scale run is pyramid::FINEST_MILESTONES (60,100): at these few
+    // steps no milestone is reached, so it gives the full-rate run's bytes.
+    let d = tmp.path().join("d");
+    synth(&t64, &w, &d, "3,5", "1", &[]);
+    assert_eq!(rows(&d), rf);
+
+    // Stopped two steps into the finest scale (past its first milestone), then resumed with
+    // the last scale grown from 2 to 5 steps (across its second milestone): the same bytes.
+    let c = tmp.path().join("c");
+    synth(&t64, &w, &c, "3,2", "2", &["--milestones", "1,3"]);
+    let (jc, _) = synth(&t64, &w, &c, "3,5", "2", &["--milestones", "1,3", "--resume"]);
+    assert_eq!(jc["steps_run"], 3);
+    same_files(&a, &c);
+
+    // Other milestones are another run: refused, with one line and exit status 2.
+    let o = Command::new(env!("CARGO_BIN_EXE_synth"))
+        .args([t64.to_str().unwrap(), asset("styles/pebbles.jpg").to_str().unwrap(), "--weights", w.to_str().unwrap()])
+        .args(["--scales", "32,64", "--steps", "3,6", "--milestones", "2,3", "--resume", "--quiet", "--out", c.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+}

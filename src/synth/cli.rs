@@ -23,9 +23,11 @@ pub struct Args {
     /// Adam's learning rate (halved after each of --milestones).
     #[arg(long, default_value_t = 0.1)]
     pub lr: f64,
-    /// Steps after which the learning rate halves, comma-separated (empty: never).
-    #[arg(long, default_value = "200,400")]
-    pub milestones: String,
+    /// Steps after which the learning rate halves, comma-separated (empty: never). Default
+    /// 200,400; with --scales/--pyramid the milestones count in the finest scale's own steps
+    /// (the coarser scales keep the full rate), default 60,100.
+    #[arg(long)]
+    pub milestones: Option<String>,
     /// Seed of the texture's initialization.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -152,8 +154,13 @@ pub fn main(args: Args) -> Result<super::Outcome> {
             .build_global()
             .map_err(|e| Error::Internal(format!("thread pool: {e}")))?;
     }
-    let milestones = args
-        .milestones
+    let multi = args.pyramid || args.scales.is_some();
+    let milestones_arg = match &args.milestones {
+        Some(m) => m.clone(),
+        None if multi => super::pyramid::FINEST_MILESTONES.map(|m| m.to_string()).join(","),
+        None => "200,400".to_string(),
+    };
+    let milestones = milestones_arg
         .split(',')
         .filter(|s| !s.trim().is_empty())
         .map(|s| s.trim().parse::<usize>().map_err(|_| Error::input("--milestones", format!("not a step count: {s:?}"))))
@@ -166,7 +173,7 @@ pub fn main(args: Args) -> Result<super::Outcome> {
         None if args.scales.is_some() => return Err(Error::input("--steps", "--scales needs one step count per scale")),
         None => vec![500],
     };
-    let plan = if args.pyramid || args.scales.is_some() {
+    let plan = if multi {
         // Only the header is needed here; `run` opens and verifies the file.
         let finest = crate::precompute::Precompute::open_unverified(&args.precompute)?.header().width;
         Some(match &args.scales {

@@ -52,7 +52,9 @@ pub struct Options {
     pub weights: PathBuf,
     pub steps: usize,
     pub lr: f64,
-    /// Steps after which the learning rate halves.
+    /// Steps after which the learning rate halves; in a run of several scales, counted in the
+    /// finest scale's own steps (the coarser ones keep the full rate; see [`pyramid`] and its
+    /// [`pyramid::FINEST_MILESTONES`]).
     pub milestones: Vec<usize>,
     pub seed: u64,
     pub layers: LayerSet,
@@ -294,9 +296,10 @@ fn fingerprint(opts: &Options, pre: &Precompute, layers: &[String], content: Opt
         k.bytes("scales", &r);
         let st: Vec<u8> = p.steps[..p.len() - 1].iter().flat_map(|s| (*s as u64).to_le_bytes()).collect();
         k.bytes("scale_steps", &st);
-        // The learning-rate rule across scales (pyramid.rs): a checkpoint of the earlier rule
-        // (scale i at lr/2^i) is another run, refused rather than continued on other rates.
-        k.str("scale_lr", "restart");
+        // The learning-rate rule across scales (pyramid.rs): a checkpoint of an earlier rule
+        // (scale i at lr/2^i; every scale's own milestones) is another run, refused rather than
+        // continued on other rates.
+        k.str("scale_lr", "finest-milestones");
     }
     if let Some(x) = opts.style_texel_size {
         k.f64("style_texel_size", x);

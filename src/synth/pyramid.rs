@@ -39,6 +39,14 @@ use std::path::{Path, PathBuf};
 /// the budget goes there.
 pub const PRESET_STEPS: [usize; 3] = [150, 80, 120];
 
+/// The default `--milestones` of a run of several scales: the finest scale's rate halves after
+/// these of its own steps (the coarser scales keep the full rate). Absolute step counts, not
+/// fractions of the finest scale's steps, so the rule never depends on how many steps the
+/// finest scale has: a run whose last scale grows on `--resume` follows the same rates as an
+/// uninterrupted one (the milestones themselves are in the checkpoint's fingerprint). Placed
+/// for the preset's 120 finest steps as the reference places 200 and 400 in its 500.
+pub const FINEST_MILESTONES: [usize; 2] = [60, 100];
+
 /// The smallest resolution a scale may have.
 pub const MIN_RESOLUTION: u32 = 16;
 
@@ -115,13 +123,18 @@ impl Plan {
         Ok(())
     }
 
-    /// The learning rate of global step `step` (see the module comment for the rule).
+    /// The learning rate of global step `step` (see the module comment for the rule): one
+    /// scale, the reference schedule; several, the full `lr` at every coarser scale and, at the
+    /// finest, `lr` halved after each of `milestones` counted in the finest scale's own steps.
     pub fn lr(&self, lr: f64, milestones: &[usize], step: usize) -> f64 {
         if self.len() == 1 {
             return super::adam::scheduled_lr(lr, milestones, step);
         }
-        let i = self.scale_of(step);
-        super::adam::scheduled_lr(lr, milestones, step - self.start(i))
+        let last = self.len() - 1;
+        if self.scale_of(step) < last {
+            return lr;
+        }
+        super::adam::scheduled_lr(lr, milestones, step - self.start(last))
     }
 }
 
@@ -237,17 +250,27 @@ mod tests {
         assert_eq!((p.total(), p.start(1), p.end(1)), (850, 500, 750));
         assert_eq!((p.scale_of(0), p.scale_of(499), p.scale_of(500), p.scale_of(849), p.scale_of(850)), (0, 0, 1, 2, 2));
         let ms = [200, 400];
-        assert_eq!(p.lr(0.1, &ms, 0), 0.1);
-        assert_eq!(p.lr(0.1, &ms, 200), 0.05);
-        assert_eq!(p.lr(0.1, &ms, 499), 0.025);
-        assert_eq!(p.lr(0.1, &ms, 500), 0.1); // scale 1 restarts at the full rate
-        assert_eq!(p.lr(0.1, &ms, 500 + 199), 0.1);
-        assert_eq!(p.lr(0.1, &ms, 500 + 200), 0.05); // milestones in the scale's own steps
-        assert_eq!(p.lr(0.1, &ms, 750), 0.1);
-        assert_eq!(p.lr(0.1, &ms, 750 + 80), 0.1);
-        // The preset with the default milestones: the full rate at every step.
+        // The coarser scales keep the full rate whatever the milestones...
+        assert!((0..750).all(|s| p.lr(0.1, &ms, s) == 0.1));
+        // ...the finest restarts at it and halves after the milestones of its own steps.
+        let fm = [60, 100];
+        assert_eq!(p.lr(0.1, &fm, 499), 0.1);
+        assert_eq!(p.lr(0.1, &fm, 750), 0.1);
+        assert_eq!(p.lr(0.1, &fm, 750 + 59), 0.1);
+        assert_eq!(p.lr(0.1, &fm, 750 + 60), 0.05);
+        assert_eq!(p.lr(0.1, &fm, 750 + 99), 0.05);
+        assert_eq!(p.lr(0.1, &fm, 750 + 100), 0.025);
+        // Past the plan's end (a last scale grown on --resume): the same rule, no other rate.
+        assert_eq!(p.lr(0.1, &fm, 750 + 400), 0.025);
+        // A milestone at 0: the finest scale restarts at half the rate.
+        assert_eq!((p.lr(0.1, &[0], 749), p.lr(0.1, &[0], 750)), (0.1, 0.05));
+        // The preset with its default milestones: full rate but for the finest scale's last
+        // 60 steps (0.05 from its step 60, 0.025 from 100).
         let q = Plan::preset(512, None);
-        assert!((0..q.total()).all(|s| q.lr(0.1, &ms, s) == 0.1));
+        let rates: Vec<f64> = (0..q.total()).map(|s| q.lr(0.1, &FINEST_MILESTONES, s)).collect();
+        assert!(rates[..230 + 60].iter().all(|&r| r == 0.1));
+        assert!(rates[230 + 60..230 + 100].iter().all(|&r| r == 0.05));
+        assert!(rates[230 + 100..].iter().all(|&r| r == 0.025));
         // One scale: the reference schedule, untouched.
         let s = Plan::single(256, 500);
         assert_eq!((s.lr(0.1, &ms, 199), s.lr(0.1, &ms, 200), s.lr(0.1, &ms, 450)), (0.1, 0.05, 0.025));
