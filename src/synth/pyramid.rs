@@ -5,24 +5,25 @@
 //! resolution. Steps are counted globally (the checkpoint's `step`, the rows of `loss.csv`).
 //!
 //! Learning-rate rule. A single-scale run keeps the reference schedule unchanged (`--lr`,
-//! halved after each of `--milestones`). In a run of several scales every scale restarts Adam
-//! (fresh moments: the texels it starts from are new variables) and the schedule at the full
-//! `--lr`, halving after each of `--milestones` counted in the scale's own steps. (The rule
-//! never looks at a scale's step count, so a run whose last scale is extended on `--resume`
-//! follows the same schedule as an uninterrupted one.) With the defaults and the `--pyramid`
-//! preset (150, 80, 120 steps) no milestone is reached: 0.1 throughout.
+//! halved after each of `--milestones`, default 200,400). In a run of several scales every
+//! scale restarts Adam (fresh moments: the texels it starts from are new variables) at the full
+//! `--lr`; the coarser scales keep it to their end, and the finest scale halves it after each of
+//! `--milestones` counted in its own steps (default [`FINEST_MILESTONES`], 60,100: for the
+//! preset's 120 finest steps, halvings at 1/2 and 5/6 of them, where single scale halves at 2/5
+//! and 4/5 of its 500). The milestones are step counts, never fractions of the finest scale's
+//! step count, so a run whose last scale is extended on `--resume` follows the same rates as an
+//! uninterrupted one; the milestones are in the checkpoint's fingerprint.
 //!
-//! Why (measured on the bunny at 256², pebbles, `docs/synth.md`): the finest scale, although
-//! it starts from a synthesis, is still far from converged after its ~120 steps, so its final
-//! loss is limited by how far it gets, not by Adam's noise at a high rate. The earlier preset
-//! (400, 150, 100 steps, scale i at `lr / 2^i`, the finest at 0.025) ended 1.30x worse than 500
-//! single-scale steps; 150, 80, 120 steps with every scale at 0.1 end 1.13x worse, and with
-//! each scale's rate decayed to a quarter inside it 1.32-1.36x. The hand-on costs a few steps
-//! (fresh moments make Adam's first steps ±lr on every texel: the loss rises for 1-2 steps,
-//! then falls below its start). At 512² (docs/synth.md, the figure's size) the rule is not
-//! safe to the end: starry_night's finest scale, at the full rate with nothing decaying it,
-//! spiked 25x at its step ~92 and had not recovered when the run ended (1.55x the single-scale
-//! loss; pebbles 1.09x), so a late decay of the finest scale is the next thing to measure.
+//! Why (docs/synth.md, "Coarse to fine"): the coarser scales only have to form the large
+//! structures the finest scale starts from, and every decay of theirs measured so far ended
+//! worse (bunny 256², pebbles: every scale decayed to a quarter inside it, 1.32-1.36x the
+//! single-scale loss, against 1.13x at the full rate). The finest scale at the full rate to its
+//! end is not safe at 512²: starry_night's spiked 25x at its step ~92 (Adam at 0.1 with nothing
+//! decaying it) and had not recovered by the end (1.55x). Halving late, as the reference does,
+//! keeps the full rate's fast descent for the first half and removes that spike (512², unwrap
+//! format 4: no spike, starry_night falls monotonically to its end), at a price: each halving
+//! also halves the descent there, the finest scale being still limited by how far Adam gets
+//! (pebbles 1.25x and starry_night 1.28x the single-scale loss in 0.32x its CPU seconds).
 
 use super::transfer::Layout;
 use crate::cache::{self, Entry};
