@@ -257,7 +257,7 @@ fn finest_scale_milestones_are_resumable_across_a_grown_last_scale() {
     assert_eq!(rf[..5], ra[..5]);
     assert_ne!(rf[5..], ra[5..]);
 
-    // The default in a multi-scale run is pyramid::FINEST_MILESTONES (60,100): at these few
+    // The default in a multi-scale run is pyramid::FINEST_MILESTONES (100): at these few
     // steps no milestone is reached, so it gives the full-rate run's bytes.
     let d = tmp.path().join("d");
     synth(&t64, &w, &d, "3,5", "1", &[]);

@@ -25,7 +25,7 @@ pub struct Args {
     pub lr: f64,
     /// Steps after which the learning rate halves, comma-separated (empty: never). Default
     /// 200,400; with --scales/--pyramid the milestones count in the finest scale's own steps
-    /// (the coarser scales keep the full rate), default 60,100.
+    /// (the coarser scales keep the full rate), default 100.
     #[arg(long)]
     pub milestones: Option<String>,
     /// Seed of the texture's initialization.

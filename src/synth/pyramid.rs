@@ -8,9 +8,9 @@
 //! halved after each of `--milestones`, default 200,400). In a run of several scales every
 //! scale restarts Adam (fresh moments: the texels it starts from are new variables) at the full
 //! `--lr`; the coarser scales keep it to their end, and the finest scale halves it after each of
-//! `--milestones` counted in its own steps (default [`FINEST_MILESTONES`], 60,100: for the
-//! preset's 120 finest steps, halvings at 1/2 and 5/6 of them, where single scale halves at 2/5
-//! and 4/5 of its 500). The milestones are step counts, never fractions of the finest scale's
+//! `--milestones` counted in its own steps (default [`FINEST_MILESTONES`], 100: for the
+//! preset's 120 finest steps, one halving at 5/6 of them, against the late spike of the full
+//! rate without the slower descent of earlier halvings; measured at 512², docs/synth.md). The milestones are step counts, never fractions of the finest scale's
 //! step count, so a run whose last scale is extended on `--resume` follows the same rates as an
 //! uninterrupted one; the milestones are in the checkpoint's fingerprint.
 //!
@@ -44,9 +44,11 @@ pub const PRESET_STEPS: [usize; 3] = [150, 80, 120];
 /// these of its own steps (the coarser scales keep the full rate). Absolute step counts, not
 /// fractions of the finest scale's steps, so the rule never depends on how many steps the
 /// finest scale has: a run whose last scale grows on `--resume` follows the same rates as an
-/// uninterrupted one (the milestones themselves are in the checkpoint's fingerprint). Placed
-/// for the preset's 120 finest steps as the reference places 200 and 400 in its 500.
-pub const FINEST_MILESTONES: [usize; 2] = [60, 100];
+/// uninterrupted one (the milestones themselves are in the checkpoint's fingerprint). One late
+/// halving, at the preset's finest step 100 of 120: the full rate descends fastest but spikes
+/// late (starry_night at 512²), halvings at 60 and 100 slow the descent (pebbles at 1024²:
+/// 1.11x the full rate's loss); at 512² one halving at 100 ends lower than both (docs/synth.md).
+pub const FINEST_MILESTONES: [usize; 1] = [100];
 
 /// The smallest resolution a scale may have.
 pub const MIN_RESOLUTION: u32 = 16;
@@ -265,13 +267,12 @@ mod tests {
         assert_eq!(p.lr(0.1, &fm, 750 + 400), 0.025);
         // A milestone at 0: the finest scale restarts at half the rate.
         assert_eq!((p.lr(0.1, &[0], 749), p.lr(0.1, &[0], 750)), (0.1, 0.05));
-        // The preset with its default milestones: full rate but for the finest scale's last
-        // 60 steps (0.05 from its step 60, 0.025 from 100).
+        // The preset with its default milestone: full rate but for the finest scale's last
+        // 20 steps (0.05 from its step 100).
         let q = Plan::preset(512, None);
         let rates: Vec<f64> = (0..q.total()).map(|s| q.lr(0.1, &FINEST_MILESTONES, s)).collect();
-        assert!(rates[..230 + 60].iter().all(|&r| r == 0.1));
-        assert!(rates[230 + 60..230 + 100].iter().all(|&r| r == 0.05));
-        assert!(rates[230 + 100..].iter().all(|&r| r == 0.025));
+        assert!(rates[..230 + 100].iter().all(|&r| r == 0.1));
+        assert!(rates[230 + 100..].iter().all(|&r| r == 0.05));
         // One scale: the reference schedule, untouched.
         let s = Plan::single(256, 500);
         assert_eq!((s.lr(0.1, &ms, 199), s.lr(0.1, &ms, 200), s.lr(0.1, &ms, 450)), (0.1, 0.05, 0.025));
