@@ -260,7 +260,7 @@ fn dot_axes_follow_the_painted_elongation() {
     // A Jacobian whose pixel step spans 2 along (1, 1, 0)/√2 and 1 along (−1, 1, 0)/√2.
     let (a, b) = (glam::DVec3::new(1.0, 1.0, 0.0).normalize(), glam::DVec3::new(-1.0, 1.0, 0.0).normalize());
     let j = [a * 2.0 * 0.6 + b * 0.8, a * 2.0 * -0.8 + b * 0.6];
-    let (s1, s2, major) = dots::stretch(j);
+    let (s1, s2, major) = surftex::precompute::texels::pixel_stretch(j);
     assert!((s1 - 2.0).abs() < 1e-9 && (s2 - 1.0).abs() < 1e-9, "{s1} {s2}");
     assert!(dots::line_angle(major, a) < 1e-6, "{major}");
     assert!((dots::line_angle(glam::DVec3::X, glam::DVec3::new(-1.0, 1.0, 0.0)) - 45.0).abs() < 1e-9);

@@ -23,6 +23,7 @@
 //!    flat grid's and a wider radius spread.
 
 use glam::DVec3;
+use crate::precompute::texels::{pixel_jacobian, pixel_stretch};
 
 /// Smallest component counted as a dot.
 pub const MIN_TEXELS: usize = 6;
@@ -594,32 +595,6 @@ pub fn mask(pre: &crate::precompute::Precompute, img: &crate::synth::image_io::R
     Ok(crate::synth::image_io::Rgb { width: w, height: h, data })
 }
 
-/// The UV map of face `f` at W×H pixels as its Jacobian: the world vectors one pixel step along
-/// x and along y spans on the face (`None` for a face without UV or surface area).
-pub fn pixel_jacobian(mesh: &crate::mesh::Mesh, f: usize, width: u32, height: u32) -> Option<[DVec3; 2]> {
-    let [a, b, c] = mesh.triangles.get(f)?.map(|v| mesh.positions[v as usize]);
-    let [p, q, r] = mesh.uv_triangles.get(f)?.map(|v| mesh.uvs[v as usize] * glam::DVec2::new(width as f64, height as f64));
-    let (e1, e2, d1, d2) = (b - a, c - a, q - p, r - p);
-    let det = d1.x * d2.y - d2.x * d1.y;
-    if det == 0.0 || !det.is_finite() || e1.cross(e2).length_squared() == 0.0 {
-        return None;
-    }
-    // J·d1 = e1, J·d2 = e2, so J = [e1 e2]·[d1 d2]⁻¹, column by column.
-    Some([(e1 * d2.y - e2 * d1.y) / det, (e2 * d1.x - e1 * d2.x) / det])
-}
-
-/// The singular values σ1 ≥ σ2 of a pixel Jacobian (world units per pixel) and σ1's direction
-/// on the surface (unit, world): where a step of one pixel spans the most surface.
-pub fn stretch(j: [DVec3; 2]) -> (f64, f64, DVec3) {
-    let (p, q, r) = (j[0].length_squared(), j[1].length_squared(), j[0].dot(j[1]));
-    let (mid, rad) = ((p + q) / 2.0, (((p - q) / 2.0).powi(2) + r * r).sqrt());
-    let (l1, l2) = (mid + rad, (mid - rad).max(0.0));
-    // (r, l1 − p) is l1's eigenvector of the Gram matrix [[p, r], [r, q]]; with r = 0 the
-    // longer of the two columns.
-    let v = if r.abs() > 1e-300 { j[0] * r + j[1] * (l1 - p) } else if p >= q { j[0] } else { j[1] };
-    (l1.sqrt(), l2.sqrt(), v.normalize_or_zero())
-}
-
 /// Where one dot stretches, against what could stretch it: its major axis's angle, folded into
 /// [0°, 90°] (a line has no sign), to its centre texel's tangent T (0°: along T, 90°: along B),
 /// to the image's x axis as the centre's face lays it on the surface (0° or 90°: along a UV
@@ -686,7 +661,7 @@ pub fn orientations(pre: &crate::precompute::Precompute, img: &crate::synth::ima
     };
     let mut areas: Vec<f64> = o.area.clone();
     areas.sort_by(f64::total_cmp);
-    let median_area = areas.get(areas.len() / 2).copied().unwrap_or(1.0);
+    let median_area = if areas.is_empty() { 1.0 } else { median(&areas) };
     Ok(shapes
         .dots
         .into_iter()
@@ -694,8 +669,9 @@ pub fn orientations(pre: &crate::precompute::Precompute, img: &crate::synth::ima
         .filter_map(|dot| {
             let c = dot.centre;
             let tangent = DVec3::new(frame[9 * c] as f64, frame[9 * c + 1] as f64, frame[9 * c + 2] as f64);
-            let j = pixel_jacobian(&mesh, face[c] as usize, t.width, t.height)?;
-            let (s1, s2, major) = stretch(j);
+            // A face without surface area has no stretch to compare with.
+            let j = pixel_jacobian(&mesh, face[c] as usize, t.width, t.height).filter(|j| j[0].cross(j[1]) != DVec3::ZERO)?;
+            let (s1, s2, major) = pixel_stretch(j);
             let (to_seam, seam_distance) = match (dot.charts > 1).then(|| nearest_seam(o.positions[c])).flatten() {
                 Some((dist, d)) => (line_angle(dot.axis, d), dist / o.s),
                 None => (f64::NAN, f64::NAN),

@@ -26,7 +26,7 @@ use super::bands;
 use super::trace::{clamp_bary, Surface, SurfacePoint};
 use crate::error::{Error, Result};
 use crate::mesh::{raster, EdgeLink, Mesh};
-use glam::DVec2;
+use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 
 /// The used texels of one resolution, in row-major pixel order.
@@ -132,27 +132,39 @@ pub fn pixel_of(mesh: &Mesh, p: SurfacePoint, w: f64, h: f64) -> DVec2 {
     DVec2::new(t.x * w, (1.0 - t.y) * h)
 }
 
-/// Longest world length of a unit pixel step in face `f` of a W×H image: the larger singular
-/// value of the face's pixel→world map (None for a face without UV area). Over the texel size
-/// it is the face's texel footprint: the seam measure's breakdown and the unwrap report's
-/// stretch figures.
-pub fn pixel_step_length(mesh: &Mesh, f: usize, w: u32, h: u32) -> Option<f64> {
+/// The pixel→world map of face `f` in a W×H image as its two columns: the world vectors that
+/// pixel steps (1, 0) and (0, 1) span on the face (`None` for a face without UV area).
+pub fn pixel_jacobian(mesh: &Mesh, f: usize, w: u32, h: u32) -> Option<[DVec3; 2]> {
     let t = pixel_corners(mesh, f, w, h);
     let (e1, e2) = (t[1] - t[0], t[2] - t[0]);
     let d = e1.perp_dot(e2);
     if d == 0.0 || !d.is_finite() {
         return None;
     }
-    // Pixel steps (1, 0) and (0, 1) as world vectors: columns of the map J; σ_max² is the larger
-    // eigenvalue of JᵀJ.
     let p = mesh.corners(f);
     let (w1, w2) = (p[1] - p[0], p[2] - p[0]);
     let col = |o: DVec2| w1 * (o.perp_dot(e2) / d) + w2 * (e1.perp_dot(o) / d);
-    let (a, b) = (col(DVec2::X), col(DVec2::Y));
-    let (aa, bb, ab) = (a.dot(a), b.dot(b), a.dot(b));
-    let tr = 0.5 * (aa + bb);
-    let disc = (0.25 * (aa - bb) * (aa - bb) + ab * ab).sqrt();
-    Some((tr + disc).sqrt())
+    Some([col(DVec2::X), col(DVec2::Y)])
+}
+
+/// The singular values σ1 ≥ σ2 of a pixel Jacobian ([`pixel_jacobian`]; world units per pixel)
+/// and σ1's direction on the surface (unit, world): where one pixel step spans the most.
+pub fn pixel_stretch(j: [DVec3; 2]) -> (f64, f64, DVec3) {
+    // σ² are the eigenvalues of JᵀJ = [[p, r], [r, q]].
+    let (p, q, r) = (j[0].length_squared(), j[1].length_squared(), j[0].dot(j[1]));
+    let (mid, rad) = (0.5 * (p + q), (0.25 * (p - q) * (p - q) + r * r).sqrt());
+    let (l1, l2) = (mid + rad, (mid - rad).max(0.0));
+    // (r, l1 − p) is l1's eigenvector; with r = 0 the longer of the two columns.
+    let v = if r.abs() > 1e-300 { j[0] * r + j[1] * (l1 - p) } else if p >= q { j[0] } else { j[1] };
+    (l1.sqrt(), l2.sqrt(), v.normalize_or_zero())
+}
+
+/// Longest world length of a unit pixel step in face `f` of a W×H image: the larger singular
+/// value of the face's pixel→world map (None for a face without UV area). Over the texel size
+/// it is the face's texel footprint: the seam measure's breakdown and the unwrap report's
+/// stretch figures.
+pub fn pixel_step_length(mesh: &Mesh, f: usize, w: u32, h: u32) -> Option<f64> {
+    pixel_jacobian(mesh, f, w, h).map(|j| pixel_stretch(j).0)
 }
 
 /// The texel size at level 0: per triangle sqrt(world area / UV area in pixels), median over
