@@ -734,13 +734,11 @@ impl Engine for CpuEngine<'_> {
                     add_gradient(&f, n, c, &grams[next], &targets[next], 1.0 / layers, &mut gi);
                 }
             }
-            if let Some(ct) = &objective.content {
-                if next_content > 0 && net.content[next_content - 1] == i {
-                    next_content -= 1;
-                    let p = &ct.features[next_content];
-                    content_loss += content_scale * content::mse(&f[..n * c], p);
-                    content::add_gradient(&f[..n * c], p, content_scale, &mut gi);
-                }
+            if let Some(ct) = objective.content.as_ref().filter(|_| content_here) {
+                next_content -= 1;
+                let p = &ct.features[next_content];
+                content_loss += content_scale * content::mse(&f[..n * c], p);
+                content::add_gradient(&f[..n * c], p, content_scale, &mut gi);
             }
             g = Some(match stage {
                 Stage::Conv { level, conv } => {

@@ -43,6 +43,10 @@ impl Adam {
     }
 }
 
+/// The reference code's milestones: a single-scale run halves its rate after steps 200 and 400
+/// (`--milestones`' default; a run of several scales has `pyramid::FINEST_MILESTONES`).
+pub const REFERENCE_MILESTONES: [usize; 2] = [200, 400];
+
 /// The learning rate at (0-based) step `step`: `lr` halved after each milestone passed.
 pub fn scheduled_lr(lr: f64, milestones: &[usize], step: usize) -> f64 {
     lr * 0.5f64.powi(milestones.iter().filter(|&&m| step >= m).count() as i32)

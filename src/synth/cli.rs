@@ -155,16 +155,15 @@ pub fn main(args: Args) -> Result<super::Outcome> {
             .map_err(|e| Error::Internal(format!("thread pool: {e}")))?;
     }
     let multi = args.pyramid || args.scales.is_some();
-    let milestones_arg = match &args.milestones {
-        Some(m) => m.clone(),
-        None if multi => super::pyramid::FINEST_MILESTONES.map(|m| m.to_string()).join(","),
-        None => "200,400".to_string(),
+    let milestones = match &args.milestones {
+        Some(m) => m
+            .split(',')
+            .filter(|s| !s.trim().is_empty())
+            .map(|s| s.trim().parse::<usize>().map_err(|_| Error::input("--milestones", format!("not a step count: {s:?}"))))
+            .collect::<Result<Vec<_>>>()?,
+        None if multi => super::pyramid::FINEST_MILESTONES.to_vec(),
+        None => super::adam::REFERENCE_MILESTONES.to_vec(),
     };
-    let milestones = milestones_arg
-        .split(',')
-        .filter(|s| !s.trim().is_empty())
-        .map(|s| s.trim().parse::<usize>().map_err(|_| Error::input("--milestones", format!("not a step count: {s:?}"))))
-        .collect::<Result<Vec<_>>>()?;
     if !(args.lr.is_finite() && args.lr > 0.0) {
         return Err(Error::input("--lr", format!("must be positive, got {}", args.lr)));
     }

@@ -108,7 +108,7 @@ impl Options {
             weights,
             steps: 500,
             lr: 0.1,
-            milestones: vec![200, 400],
+            milestones: adam::REFERENCE_MILESTONES.to_vec(),
             seed: 0,
             layers: LayerSet::All,
             style_scale: 1.0,

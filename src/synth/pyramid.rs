@@ -9,9 +9,8 @@
 //! scale restarts Adam (fresh moments: the texels it starts from are new variables) at the full
 //! `--lr`; the coarser scales keep it to their end, and the finest scale halves it after each of
 //! `--milestones` counted in its own steps (default [`FINEST_MILESTONES`], 100: for the
-//! preset's 120 finest steps, one halving at 5/6 of them, against the late spike of the full
-//! rate without the slower descent of earlier halvings; measured at 512², docs/synth.md). The milestones are step counts, never fractions of the finest scale's
-//! step count, so a run whose last scale is extended on `--resume` follows the same rates as an
+//! preset's 120 finest steps, one halving at 5/6 of them). The milestones are step counts,
+//! never fractions of the finest scale's step count, so a run whose last scale is extended on `--resume` follows the same rates as an
 //! uninterrupted one; the milestones are in the checkpoint's fingerprint.
 //!
 //! Why (docs/synth.md, "Coarse to fine"): the coarser scales only have to form the large
@@ -20,10 +19,11 @@
 //! single-scale loss, against 1.13x at the full rate). The finest scale at the full rate to its
 //! end is not safe at 512²: starry_night's spiked 25x at its step ~92 (Adam at 0.1 with nothing
 //! decaying it) and had not recovered by the end (1.55x). Halving late, as the reference does,
-//! keeps the full rate's fast descent for the first half and removes that spike (512², unwrap
-//! format 4: no spike, starry_night falls monotonically to its end), at a price: each halving
-//! also halves the descent there, the finest scale being still limited by how far Adam gets
-//! (pebbles 1.25x and starry_night 1.28x the single-scale loss in 0.32x its CPU seconds).
+//! removes that spike, at a price: each halving also halves the descent there, the finest
+//! scale being still limited by how far Adam gets. Halvings at 60 and 100 ended 1.25x / 1.28x
+//! the single-scale loss (pebbles / starry_night, 512², unwrap format 4), the full rate 1.38x
+//! on starry_night (a spike at the end), one halving at 100 1.15x / 1.08x, in 0.27-0.28x of
+//! the single-scale CPU seconds.
 
 use super::transfer::Layout;
 use crate::cache::{self, Entry};
