@@ -157,6 +157,17 @@ fn synth(tables: &Path, w: &Path, out: &Path, steps: &str, threads: &str, extra:
     run(env!("CARGO_BIN_EXE_synth"), &a)
 }
 
+/// Run synth on `tables` and pebbles with `extra`: it must refuse, exit status 2; its stderr.
+fn refused(tables: &Path, w: &Path, extra: &[&str]) -> String {
+    let o = Command::new(env!("CARGO_BIN_EXE_synth"))
+        .args([tables.to_str().unwrap(), asset("styles/pebbles.jpg").to_str().unwrap(), "--weights", w.to_str().unwrap()])
+        .args(extra)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
 fn same_files(a: &Path, b: &Path) {
     for f in ["texture.png", "loss.csv"] {
         assert_eq!(std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap(), "{f} differs");
@@ -210,29 +221,16 @@ fn scales_run_is_cached_deterministic_and_resumable() {
     same_files(&a, &c);
 
     // Other scales are another run: refused.
-    let o = Command::new(env!("CARGO_BIN_EXE_synth"))
-        .args([t64.to_str().unwrap(), asset("styles/pebbles.jpg").to_str().unwrap(), "--weights", w.to_str().unwrap()])
-        .args(["--scales", "16,64", "--steps", "3,4", "--resume", "--quiet", "--out", c.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    refused(&t64, &w, &["--scales", "16,64", "--steps", "3,4", "--resume", "--quiet", "--out", c.to_str().unwrap()]);
 
     // --style-texel-size resamples the exemplar from each scale's texel size: one exemplar
     // pixel per 1e-6 mesh units shrinks it below what five poolings need, at every scale; and
     // it replaces --style-scale, so the two together are refused.
-    let refused = |extra: &[&str]| {
-        let o = Command::new(env!("CARGO_BIN_EXE_synth"))
-            .args([t64.to_str().unwrap(), asset("styles/pebbles.jpg").to_str().unwrap(), "--weights", w.to_str().unwrap()])
-            .args(["--pyramid", "--quiet", "--out", tmp.path().join("f").to_str().unwrap()])
-            .args(extra)
-            .output()
-            .unwrap();
-        assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
-        String::from_utf8_lossy(&o.stderr).into_owned()
-    };
-    let err = refused(&["--style-texel-size", "1e-6"]);
+    let f = tmp.path().join("f");
+    let pyramid = |extra: &[&str]| refused(&t64, &w, &[&["--pyramid", "--quiet", "--out", f.to_str().unwrap()], extra].concat());
+    let err = pyramid(&["--style-texel-size", "1e-6"]);
     assert!(err.contains("pebbles.jpg") && err.contains("style image is"), "{err}");
-    refused(&["--style-texel-size", "0.01", "--style-scale", "2"]);
+    pyramid(&["--style-texel-size", "0.01", "--style-scale", "2"]);
 }
 
 /// The finest scale's milestones (pyramid.rs): counted in its own steps, the coarser scale
@@ -272,10 +270,5 @@ fn finest_scale_milestones_are_resumable_across_a_grown_last_scale() {
     same_files(&a, &c);
 
     // Other milestones are another run: refused, with one line and exit status 2.
-    let o = Command::new(env!("CARGO_BIN_EXE_synth"))
-        .args([t64.to_str().unwrap(), asset("styles/pebbles.jpg").to_str().unwrap(), "--weights", w.to_str().unwrap()])
-        .args(["--scales", "32,64", "--steps", "3,6", "--milestones", "2,3", "--resume", "--quiet", "--out", c.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    refused(&t64, &w, &["--scales", "32,64", "--steps", "3,6", "--milestones", "2,3", "--resume", "--quiet", "--out", c.to_str().unwrap()]);
 }
