@@ -172,8 +172,28 @@ fn synthesize_dots(pre: &Path, style: &Path, weights: &Path, steps: usize, scale
     o.milestones = vec![steps * 2 / 5, steps * 4 / 5];
     o.checkpoint_every = 0;
     o.style_scale = scale;
+    // DOTS_UNTIED=1: the control without border ties (synth's `--untied`).
+    o.untied = env("DOTS_UNTIED", "0") == "1";
     let r = synth::run(&o).expect("synth");
     (out.to_path_buf(), r.seconds)
+}
+
+/// A mesh's dots split at their median bend (`dots::Dot::bend`: dots a seam crosses sit where
+/// the surface bends more, so crossed and inside are compared within each half), each half by
+/// crossed or not: count and median aspect.
+fn by_bend(shapes: &dots::Shapes) -> String {
+    let mut b: Vec<f64> = shapes.dots.iter().map(|d| d.bend).collect();
+    b.sort_by(f64::total_cmp);
+    let m = dots::median(&b);
+    let part = |flatter: bool, crossed: bool| {
+        let mut a: Vec<f64> = shapes.dots.iter().filter(|d| (d.bend < m) == flatter && (d.charts > 1) == crossed).map(|d| d.aspect).collect();
+        a.sort_by(f64::total_cmp);
+        format!("{} {:.3}", a.len(), dots::median(&a))
+    };
+    format!(
+        "bend below its median {m:.3}: inside {} / crossed {}; above: inside {} / crossed {}",
+        part(true, false), part(true, true), part(false, false), part(false, true)
+    )
 }
 
 /// The exemplar tiled over a W×H atlas at one exemplar pixel per texel.
@@ -359,7 +379,7 @@ fn main() {
     let dots_json = if let Some((_, f, _)) = dot_rows.last().filter(|_| !dot_rows.is_empty()) {
         let f = *f;
         let flat_aspects = dot_shapes.last().unwrap().aspects();
-        println!("dots (exemplar {dots_exemplar}, {dot_steps} steps, {dot_res}², style scale {dot_scale}, tangents {}, unwrap format {}, seeds {dot_seeds:?} pooled; synthesis {dot_cpu:.0} CPU s):", dot_tangents.spec(), unwrap::FORMAT_VERSION);
+        println!("dots (exemplar {dots_exemplar}, {dot_steps} steps, {dot_res}², style scale {dot_scale}, tangents {}, unwrap format {}, seeds {dot_seeds:?} pooled{}; synthesis {dot_cpu:.0} CPU s):", dot_tangents.spec(), unwrap::FORMAT_VERSION, if env("DOTS_UNTIED", "0") == "1" { ", untied" } else { "" });
         println!("      {:<14} {:>8} {:>5} {:>14} {:>15} {:>12} {:>10} {:>10} {:>17} {:>8}", "mesh", "textures", "dots", "median aspect", "95% CI", "mean radius", "radius cv", "− flat", "− flat 95% CI", "synth s");
         let mut curved = Vec::new();
         for ((label, d, secs), shapes) in dot_rows.iter().zip(&dot_shapes) {
@@ -381,6 +401,7 @@ fn main() {
                 let diff = dots::median_difference_ci(&a, &flat_aspects);
                 println!("      {label} dots {kind}: {} dots, median aspect {m:.3}, − flat {:+.3} (95% CI {:+.3}..{:+.3})", a.len(), m - f.median_aspect, diff[0], diff[1]);
             }
+            println!("      {label} dots by bend (dots, median aspect): {}", by_bend(shapes));
         }
         // Where the dots stretch: the major axis against the tangent frame's T, the UV axes and
         // the UV map's major stretch at each dot's centre (angles folded into 0..90°; with no
@@ -463,6 +484,80 @@ fn main() {
         serde_json::Value::Null
     };
 
+    // 2b. Painted dots (`painted`, not in the default parts): the dot measure's ground truth.
+    // Round dots painted straight onto the texels (`dots::painted`: balls of PAINT_R texel
+    // sizes, default 5 as the generated exemplar's, cut by the surface, Poisson-disk centres
+    // PAINT_PITCH apart, default 16 as its lattice, the edge antialiased over one texel), on the
+    // same tables the dots part synthesizes on (DOTS_MESHES and the flat grid, unwrapped at each
+    // of PAINT_RES, default 128,256, border rule Continue, DOTS_TANGENTS), written as a texture
+    // (used texels at their pixels, 8-bit) and measured through `dots::shapes_of_texture`
+    // exactly as a synthesized texture is; one centre set per seed of PAINT_SEEDS (default
+    // 0,1,2), pooled. A perfect dot must measure ≈ 1 whether a seam crosses it or not.
+    let mut painted_json = Vec::new();
+    if parts.split(',').any(|p| p == "painted") {
+        let paint_r: f64 = env("PAINT_R", "5").parse().expect("PAINT_R: a radius in texel sizes");
+        let paint_pitch: f64 = env("PAINT_PITCH", "16").parse().expect("PAINT_PITCH: a distance in texel sizes");
+        let paint_seeds: Vec<u64> = env("PAINT_SEEDS", "0,1,2").split(',').map(|v| v.trim().parse().expect("PAINT_SEEDS: comma-separated seeds")).collect();
+        for res in env("PAINT_RES", "128,256").split(',').map(|v| v.trim().parse::<u32>().expect("PAINT_RES: comma-separated resolutions")) {
+            println!("painted dots ({res}², radius {paint_r} s, pitch {paint_pitch} s, tangents {}, unwrap format {}, seeds {paint_seeds:?} pooled; no synthesis):", dot_tangents.spec(), unwrap::FORMAT_VERSION);
+            println!("      {:<14} {:>7} {:>5} {:>14} {:>15} {:>12} {:>10} {:>10} {:>17} | {:>22} {:>22}", "mesh", "centres", "dots", "median aspect", "95% CI", "mean radius", "radius cv", "− flat", "− flat 95% CI", "inside one chart", "crossed by a seam");
+            let mut names: Vec<String> = env("DOTS_MESHES", "spot,cheburashka").split(',').filter(|s| !s.is_empty()).map(str::to_string).collect();
+            names.push("flat grid".to_string());
+            let mut rows: Vec<(String, usize, dots::Shapes)> = Vec::new();
+            for name in &names {
+                let mesh = match name.as_str() {
+                    "flat grid" => precompute::shapes::grid(32, 1.0),
+                    "prism" => precompute::shapes::prism(64, 32, 0.5 / std::f64::consts::PI, 1.0),
+                    _ => unwrapped(&assets, &cache, name, res),
+                };
+                let dir = w.join(format!("painted-{res}-{}", name.replace(' ', "-")));
+                std::fs::create_dir_all(&dir).unwrap();
+                let t = tables_with(&mesh, res, BorderRule::Continue, dot_tangents, &dir.join("tables.stp"));
+                let pre = Precompute::open(&t).unwrap();
+                let positions: Vec<glam::DVec3> = pre.get::<f64>("texel_position").unwrap().chunks_exact(3).map(|c| glam::DVec3::new(c[0], c[1], c[2])).collect();
+                let s = pre.get::<f64>("texel_size").unwrap()[0];
+                let (mut parts, mut centres) = (Vec::new(), 0);
+                for &seed in &paint_seeds {
+                    let p = dots::painted(&positions, s, paint_r, paint_pitch, seed);
+                    let img = seam::quantized(&synth::image_io::dilated_texture(&pre.tables(), &p.colours));
+                    centres += p.centres.len();
+                    parts.push(dots::shapes_of_texture(&pre, &img).unwrap());
+                    if let Some(keep) = &dots_keep {
+                        let k = keep.join(format!("painted-{res}-{}-seed{seed}", name.replace(' ', "-")));
+                        std::fs::create_dir_all(&k).unwrap();
+                        std::fs::write(k.join("texture.png"), synth::image_io::png_bytes(&img).unwrap()).unwrap();
+                        std::fs::write(k.join("mask.png"), synth::image_io::png_bytes(&dots::mask(&pre, &img).unwrap()).unwrap()).unwrap();
+                        std::fs::copy(&t, k.join("tables.stp")).unwrap();
+                    }
+                }
+                rows.push((name.clone(), centres, dots::Shapes::pool(&parts)));
+                std::fs::remove_dir_all(&dir).ok();
+            }
+            let flat = rows.last().unwrap().2.clone();
+            let (fa, fm) = (flat.aspects(), flat.measure());
+            for (name, centres, shapes) in &rows {
+                let d = shapes.measure();
+                let diff = dots::median_difference_ci(&shapes.aspects(), &fa);
+                let split = |keep: bool| {
+                    let mut a: Vec<f64> = shapes.dots.iter().filter(|d| (d.charts > 1) == keep).map(|d| d.aspect).collect();
+                    a.sort_by(f64::total_cmp);
+                    (a.len(), dots::median(&a), dots::median_difference_ci(&a, &fa))
+                };
+                let (inside, crossed) = (split(false), split(true));
+                let show = |(n, m, ci): (usize, f64, [f64; 2])| format!("{n} {m:.3} ({:+.3}..{:+.3})", ci[0], ci[1]);
+                println!(
+                    "      {:<14} {:>7} {:>5} {:>14.3} {:>15} {:>12.2} {:>10.3} {:>+10.3} {:>17} | {:>22} {:>22}",
+                    name, centres, d.dots, d.median_aspect, format!("{:.3}..{:.3}", d.aspect_ci[0], d.aspect_ci[1]), d.mean_radius, d.radius_cv, d.median_aspect - fm.median_aspect, format!("{:+.3}..{:+.3}", diff[0], diff[1]), show(inside), show(crossed)
+                );
+                if name != "flat grid" {
+                    println!("      {:<14} by bend (dots, median aspect): {}", "", by_bend(shapes));
+                }
+                painted_json.push(serde_json::json!({"resolution": res, "mesh": name, "centres": centres, "measure": d.json(), "aspect_minus_flat": d.median_aspect - fm.median_aspect, "aspect_minus_flat_ci95": diff,
+                    "inside_one_chart": {"dots": inside.0, "median_aspect": inside.1}, "crossed_by_a_seam": {"dots": crossed.0, "median_aspect": crossed.1}}));
+            }
+        }
+    }
+
     // 3. Precompute time, old rule vs new, alternating.
     let (mut best, mut best_cpu) = ([f64::NAN; 2], [f64::NAN; 2]);
     if parts.split(',').any(|p| p == "precompute") {
@@ -530,5 +625,5 @@ fn main() {
         println!("precompute head vs base: CPU {:.3}x, wall {:.3}x, CPU per texel {:.3}x (goal <= 1.10x); tangent rule smooth vs paper on the head: CPU {:.3}x, wall {:.3}x", cpu[1] / cpu[0], wall[1] / wall[0], per(1) / per(0), cpu[1] / cpu[2], wall[1] / wall[2]);
         base_json = serde_json::json!({"labels": variants.iter().map(|v| v.0).collect::<Vec<_>>(), "texels": texels, "wall": wall, "cpu": cpu});
     }
-    println!("{}", serde_json::json!({"seams": rows, "dots": dots_json, "precompute_seconds": {"old": best[0], "new": best[1], "old_cpu": best_cpu[0], "new_cpu": best_cpu[1]}, "precompute_base": base_json, "total_seconds": started.elapsed().as_secs_f64()}));
+    println!("{}", serde_json::json!({"seams": rows, "dots": dots_json, "precompute_seconds": {"old": best[0], "new": best[1], "old_cpu": best_cpu[0], "new_cpu": best_cpu[1]}, "precompute_base": base_json, "painted": painted_json, "total_seconds": started.elapsed().as_secs_f64()}));
 }

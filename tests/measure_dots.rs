@@ -131,8 +131,10 @@ fn round_dots_on_a_curved_mesh_with_seams() {
 
     assert!(centres.len() >= 40);
     assert_eq!(d.dots, centres.len(), "{d:?}");
-    // Measured: 1.095 counting every texel, 1.063 without the continued border texels (the
-    // rest: dots of 3.5 s on charts a few dots wide at 128²; 1.04 at 256² counting every texel).
+    // Measured on unwrap format 3: 1.095 counting every texel at its surface point, 1.063
+    // without the continued border texels (1.04 at 256² counting every texel). Format 4 and
+    // the texels' pieces of surface (`dots::texel_pieces`) through the file: 1.115 every texel
+    // at its point (`dots::measure`), 1.033 through the file.
     assert!((d.median_aspect - 1.0).abs() < 0.08, "{d:?}");
     assert!(d.median_aspect < all.median_aspect, "the duplicates across seams should stretch dots: {d:?} vs {all:?}");
 }
@@ -147,7 +149,8 @@ fn round_dots_on_a_curved_mesh_with_seams() {
 /// by itself). Measured: flat 1.010, spot 1.027, cheburashka 1.023; with a thresholded edge
 /// (binary painting, the measure before edge coverage) flat 1.079, spot 1.093, cheburashka
 /// 1.077; at r = 5 s antialiased 1.003 / 1.020 / 1.100 (cheburashka: 22 dots, interval
-/// 1.02–1.16), binary 1.017 / 1.052 / 1.115 (`DOT_R=5`, `DOT_BINARY=1`).
+/// 1.02–1.16), binary 1.017 / 1.052 / 1.115 (`DOT_R=5`, `DOT_BINARY=1`). On format 4 with
+/// each texel at its piece of surface (`dots::texel_pieces`): 1.010 / 1.018 / 1.019.
 #[test]
 fn painted_dots_measure_alike_on_flat_and_curved_meshes() {
     let r: f64 = std::env::var("DOT_R").ok().and_then(|v| v.parse().ok()).unwrap_or(3.0);
@@ -264,4 +267,68 @@ fn dot_axes_follow_the_painted_elongation() {
     assert!((s1 - 2.0).abs() < 1e-9 && (s2 - 1.0).abs() < 1e-9, "{s1} {s2}");
     assert!(dots::line_angle(major, a) < 1e-6, "{major}");
     assert!((dots::line_angle(glam::DVec3::X, glam::DVec3::new(-1.0, 1.0, 0.0)) - 45.0).abs() < 1e-9);
+}
+
+/// The measure's ground truth at seams: round dots painted straight onto the texels
+/// (`dots::painted`: balls of radius 5 s, the generated exemplar's, Poisson-disk centres 16 s
+/// apart, the edge antialiased over one texel, each texel coloured from its own surface point,
+/// continued border texels included) on spot and cheburashka unwrapped at 128² with the
+/// product's defaults, six centre sets each, through the tables file and the written texture
+/// as the benchmark measures a synthesized texture. Seven dots in ten meet a seam there.
+///
+/// A dot a seam crosses must measure as round as one inside a chart *where the surface bends
+/// alike*: the unwrap cuts charts where the surface bends, and a ball cut by a strongly bent
+/// surface is not round (flattened by the measure it is longer across the bend), so crossed
+/// and inside are compared in the half of the dots below the mesh's median bend
+/// (`dots::Dot::bend`). Measured (`-- --nocapture`): flatter half spot inside 1.008 / crossed
+/// 1.008, cheburashka 1.004 / 1.012; flat grid 1.003. Bounds: crossed and inside within 0.015
+/// of each other and of the flat grid. With each texel at its surface point weighing a whole
+/// pixel (the measure before `dots::texel_pieces`) spot's crossed dots measured 1.026 over all
+/// bends, now 1.015.
+#[test]
+fn painted_dots_are_as_round_across_a_seam_as_inside_a_chart() {
+    let res = 128;
+    let shapes_of = |mesh: &surftex::mesh::Mesh| {
+        let params = Params { width: res, height: res, levels: 1, tangents: TangentRule::default() };
+        let c = precompute::compute(mesh, &params).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let dest = dir.path().join("t.stp");
+        precompute::file::write(&dest, "k", "u", &params, &c).unwrap();
+        let pre = precompute::Precompute::open(&dest).unwrap();
+        let (mut parts, mut centres) = (Vec::new(), 0);
+        for seed in 0..6 {
+            let p = dots::painted(&c.texel_position, c.texel_size[0], 5.0, 16.0, seed);
+            centres += p.centres.len();
+            let img = surftex::measure::seam::quantized(&surftex::synth::image_io::dilated_texture(&pre.tables(), &p.colours));
+            parts.push(dots::shapes_of_texture(&pre, &img).unwrap());
+        }
+        (centres, dots::Shapes::pool(&parts))
+    };
+    let median_of = |shapes: &dots::Shapes, keep: &dyn Fn(&dots::Dot) -> bool| {
+        let mut a: Vec<f64> = shapes.dots.iter().filter(|d| keep(d)).map(|d| d.aspect).collect();
+        a.sort_by(f64::total_cmp);
+        (a.len(), dots::median(&a))
+    };
+    let (_, flat) = shapes_of(&precompute::shapes::grid(32, 1.0));
+    let flat = flat.measure();
+    eprintln!("flat grid: {flat:?}");
+    assert!((flat.median_aspect - 1.0).abs() < 0.01, "{flat:?}");
+    for name in ["spot", "cheburashka"] {
+        let m = surftex::mesh::load(&synth_util::asset(&format!("meshes/{name}.obj"))).unwrap();
+        let mesh = surftex::unwrap::unwrap_mesh(&m, &surftex::unwrap::UnwrapOptions { resolution: res, ..Default::default() }).unwrap().mesh;
+        let (centres, shapes) = shapes_of(&mesh);
+        let mut bends: Vec<f64> = shapes.dots.iter().map(|d| d.bend).collect();
+        bends.sort_by(f64::total_cmp);
+        let bend = dots::median(&bends);
+        let (ni, inside) = median_of(&shapes, &|d| d.charts == 1 && d.bend < bend);
+        let (nc, crossed) = median_of(&shapes, &|d| d.charts > 1 && d.bend < bend);
+        let (na, all_crossed) = median_of(&shapes, &|d| d.charts > 1);
+        eprintln!("{name}: {centres} centres, {} dots, median aspect {:.4}; below the median bend {bend:.3}: {ni} inside {inside:.4}, {nc} crossed {crossed:.4}; all {na} crossed {all_crossed:.4}", shapes.dots.len(), shapes.measure().median_aspect);
+        // Every ball is one dot (a ball that cuts two sheets of the surface, on cheburashka's
+        // thin parts, is two).
+        assert!(shapes.dots.len() >= centres && shapes.dots.len() <= centres + centres / 10, "{name}: {} dots of {centres} balls", shapes.dots.len());
+        assert!(ni >= 15 && nc >= 15, "{name}: {ni} inside, {nc} crossed");
+        assert!((crossed - inside).abs() < 0.015, "{name}: crossed {crossed} vs inside {inside}");
+        assert!(crossed - flat.median_aspect < 0.015 && inside - flat.median_aspect < 0.015, "{name}: {crossed} / {inside} vs flat {}", flat.median_aspect);
+    }
 }

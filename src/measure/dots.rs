@@ -7,13 +7,18 @@
 //!    over a 256-bin histogram; the dots are the texels far from the ground.
 //! 2. Dots are the connected components of dot texels in the texel graph, their holes filled
 //!    (a ground component touching one dot alone and smaller than it: a light centre), with at
-//!    least [`MIN_TEXELS`] counted texels (smaller specks are noise, not dots); a dot with a
-//!    texel at the mesh boundary ([`near_boundary`]) is left out (the boundary cuts it).
+//!    least [`MIN_TEXELS`] texels that are not continued border texels (smaller specks are
+//!    noise, not dots); a dot with a texel at the mesh boundary ([`near_boundary`]) is left
+//!    out (the boundary cuts it).
 //! 3. Per dot, the weighted covariance of its texels flattened onto its tangent plane
-//!    ([`flattened_covariance`]), leaving out continued border texels (they stand for points
-//!    the chart across the seam also covers; [`measure_counting`]), each texel weighing its
-//!    surface area ([`texel_areas`]) and, on the dot's edge, its coverage (the edge
-//!    antialiased, [`shapes_inside`]); with eigenvalues λ1 ≥ λ2 the *aspect ratio* is
+//!    ([`flattened_covariance`]), each texel standing for its *piece of the surface*
+//!    ([`texel_pieces`]: its pixel square clipped to the UV triangles, at the piece's
+//!    centroid, weighing its area; the pieces tile the surface, so along a seam neither side
+//!    is missing nor counted twice, and a continued border texel enters at its own piece, not
+//!    at its continued point, which the chart across the seam also covers), and on the dot's
+//!    edge weighing its coverage too (the edge antialiased, [`shapes_inside`]). Painted round
+//!    dots measure as round crossed by a seam as inside a chart where the surface bends alike
+//!    ([`painted`], [`Dot::bend`]; docs/measures.md). With eigenvalues λ1 ≥ λ2 the *aspect ratio* is
 //!    √(λ1/λ2) (1 for a round dot) and the *radius* 2·(λ1·λ2)^¼ (exact for a uniform disc,
 //!    whose variance is r²/4 along every axis), in texel sizes s.
 //! 4. The figures: median aspect ratio, and the spread of the radii as their coefficient of
@@ -164,6 +169,22 @@ struct Flattened {
     centre: usize,
 }
 
+/// Radius (texel sizes) of the patch around a dot's centre whose bend [`Dot::bend`] is: the
+/// generated exemplar's dot radius, fixed, so the bend does not grow with a dot's own length.
+pub const BEND_RADIUS: f64 = 5.0;
+
+/// [`Dot::bend`] of the surface around `centre`: the texels' points within `BEND_RADIUS`·s,
+/// each weighing `area`.
+fn bend_at(positions: &[DVec3], area: &[f64], centre: DVec3, s: f64) -> f64 {
+    let r2 = (BEND_RADIUS * s).powi(2);
+    let near: Vec<(DVec3, f64)> = positions.iter().zip(area).filter(|(p, _)| p.distance_squared(centre) <= r2).map(|(&p, &a)| (p, a)).collect();
+    if near.len() < 3 {
+        return f64::NAN;
+    }
+    let e = eigen3(covariance(near.iter().copied()));
+    (e[2].max(0.0) / (e[0] * e[1]).max(0.0).sqrt()).sqrt()
+}
+
 /// Eigenvalues of a symmetric 3×3 matrix, descending (the closed trigonometric form; one 3×3
 /// per dot does not earn a linear-algebra dependency).
 fn eigen3(a: [[f64; 3]; 3]) -> [f64; 3] {
@@ -302,6 +323,13 @@ pub struct Dot {
     pub axis: DVec3,
     /// Its centre: the texel nearest the weighted mean of its texels.
     pub centre: usize,
+    /// How far the surface bends around it: √(λ3 / √(λ1·λ2)) of the 3D covariance of every
+    /// texel's point within [`BEND_RADIUS`] texel sizes of its centre (whatever their colour,
+    /// so a long dot does not bend more than a round one in the same place), the spread off
+    /// their plane over their radius: 0 on a plane, ≈ 0.29·r/R for a patch of radius r on a
+    /// sphere of radius R. Dots a seam crosses sit where the surface bends more (the unwrap
+    /// cuts charts there), so a crossed-vs-inside comparison is fair only at equal bend.
+    pub bend: f64,
 }
 
 /// The dots of one texture (or of several pooled, [`Shapes::pool`]) before they are summed up
@@ -372,7 +400,7 @@ pub fn median_difference_ci(a: &[f64], b: &[f64]) -> [f64; 2] {
 
 /// The dots of per-texel colours as [`measure_counting`] finds them, one [`Dot`] each.
 pub fn shapes_counting(positions: &[DVec3], offsets: &[u32], neighbours: &[u32], colours: &[f32], s: f64, counted: &[bool]) -> Shapes {
-    shapes_inside(positions, offsets, neighbours, colours, s, counted, &vec![false; positions.len()], &vec![1.0; positions.len()], &[])
+    shapes_inside(positions, offsets, neighbours, colours, s, counted, counted, &vec![false; positions.len()], &vec![1.0; positions.len()], &[])
 }
 
 /// [`shapes_counting`], leaving out every dot with a texel at the mesh boundary (`at_boundary`,
@@ -380,10 +408,14 @@ pub fn shapes_counting(positions: &[DVec3], offsets: &[u32], neighbours: &[u32],
 /// whatever the surface does. On the flat grid (a square with a boundary) about one dot in six
 /// touches it, enough to move the baseline's median; a closed mesh has none.
 ///
-/// `area`: each texel's surface area ([`texel_areas`]; the shape's moments weigh it), any unit.
-/// `chart`: each texel's chart, for [`Dot::charts`] (empty: unknown).
+/// `positions`: where each texel's weight sits in a dot's shape (for a texture on tables, its
+/// piece's centroid, [`texel_pieces`]); `counted`: the texels that enter a shape; `own`: those
+/// that count towards [`MIN_TEXELS`] and [`Dot::charts`] (not continued border texels).
+/// `area`: each texel's surface area (its piece's, [`texel_pieces`], or [`texel_areas`]; the
+/// shape's moments weigh it), any unit. `chart`: each texel's chart, for [`Dot::charts`]
+/// (empty: unknown).
 #[allow(clippy::too_many_arguments)]
-pub fn shapes_inside(positions: &[DVec3], offsets: &[u32], neighbours: &[u32], colours: &[f32], s: f64, counted: &[bool], at_boundary: &[bool], area: &[f64], chart: &[u32]) -> Shapes {
+pub fn shapes_inside(positions: &[DVec3], offsets: &[u32], neighbours: &[u32], colours: &[f32], s: f64, counted: &[bool], own: &[bool], at_boundary: &[bool], area: &[f64], chart: &[u32]) -> Shapes {
     let seg = segment(offsets, neighbours, colours);
     let mut in_dot = vec![u32::MAX; positions.len()];
     for (k, c) in seg.components.iter().enumerate() {
@@ -398,11 +430,11 @@ pub fn shapes_inside(positions: &[DVec3], offsets: &[u32], neighbours: &[u32], c
         if members.iter().any(|&t| at_boundary[t]) {
             continue;
         }
-        members.retain(|&t| counted[t]);
-        if members.len() < MIN_TEXELS {
+        if members.iter().filter(|&&t| own[t]).count() < MIN_TEXELS {
             continue;
         }
-        let mut charts: Vec<u32> = if chart.is_empty() { vec![0] } else { members.iter().map(|&t| chart[t]).collect() };
+        let mut charts: Vec<u32> = if chart.is_empty() { vec![0] } else { members.iter().filter(|&&t| own[t]).map(|&t| chart[t]).collect() };
+        members.retain(|&t| counted[t]);
         charts.sort_unstable();
         charts.dedup();
         // The edge antialiased: a member on the dot's edge (a neighbour outside it) weighs its
@@ -428,7 +460,8 @@ pub fn shapes_inside(positions: &[DVec3], offsets: &[u32], neighbours: &[u32], c
             weight[t] = 0.0;
         }
         let Some(Flattened { eigenvalues: e, axis, centre }) = flattened_covariance(positions, &members, &w) else { continue };
-        dots.push(Dot { aspect: (e[0] / e[1]).sqrt(), radius: 2.0 * (e[0] * e[1]).sqrt().sqrt() / s, charts: charts.len(), axis, centre });
+        let bend = bend_at(positions, area, positions[centre], s);
+        dots.push(Dot { aspect: (e[0] / e[1]).sqrt(), radius: 2.0 * (e[0] * e[1]).sqrt().sqrt() / s, charts: charts.len(), axis, centre, bend });
     }
     Shapes { dots, threshold: seg.threshold, dark_dots: seg.dark_dots, textures: 1 }
 }
@@ -451,11 +484,15 @@ struct OnTexels {
     neighbours: Vec<u32>,
     colours: Vec<f32>,
     s: f64,
-    /// Not a continued border texel ([`crate::synth::ties::continued`]).
+    /// Every texel enters a dot's shape ([`texel_pieces`]: continued border texels too, each
+    /// at its own piece of the surface).
     counted: Vec<bool>,
+    /// Not a continued border texel ([`crate::synth::ties::continued`]): these count towards
+    /// [`MIN_TEXELS`] and say which charts a dot lies in.
+    own: Vec<bool>,
     /// Within one texel size of the mesh boundary ([`near_boundary`]).
     at_boundary: Vec<bool>,
-    /// Surface area per texel ([`texel_areas`]).
+    /// Surface area per texel: its piece's ([`texel_pieces`]).
     area: Vec<f64>,
     /// Chart per texel (its face's).
     chart: Vec<u32>,
@@ -463,6 +500,9 @@ struct OnTexels {
 
 /// Per texel: the surface area one pixel covers in its face (the face's 3D area over its UV
 /// area in pixels), in world units². A face without UV area gives its texels the median.
+/// (The measure of a texture weighs each texel's piece of surface instead, [`texel_pieces`]:
+/// a whole pixel's area at a border texel's point counts a strip along each seam up to a
+/// texel too much or too little, depending on where the border crosses the pixel row.)
 pub fn texel_areas(mesh: &crate::mesh::Mesh, texel_face: &[u32], width: u32, height: u32) -> Vec<f64> {
     let per_face: Vec<f64> = (0..mesh.triangles.len())
         .map(|f| {
@@ -525,10 +565,13 @@ impl OnTexels {
                 [img.data[i], img.data[i + 1], img.data[i + 2]]
             })
             .collect();
+        if t.texel_pixel.iter().any(|p| p[0] >= t.width || p[1] >= t.height) {
+            return Err(Error::input(pre.path(), "a texel lies outside the image"));
+        }
         if positions.len() != t.texel_pixel.len() || off.len() != positions.len() + 1 || nb.iter().any(|&j| j as usize >= positions.len()) {
             return Err(Error::input(pre.path(), "texel sections are inconsistent"));
         }
-        let counted = crate::synth::ties::continued(pre)?.into_iter().map(|c| !c).collect();
+        let own: Vec<bool> = crate::synth::ties::continued(pre)?.into_iter().map(|c| !c).collect();
         let face = pre.get::<u32>("texel_triangle")?;
         let mesh = pre.mesh();
         if face.len() != positions.len() || face.iter().any(|&f| f as usize >= mesh.triangles.len()) || mesh.triangles.iter().flatten().any(|&v| v as usize >= mesh.positions.len()) {
@@ -538,13 +581,20 @@ impl OnTexels {
             return Err(Error::input(pre.path(), "the mesh's UV triangles are inconsistent"));
         }
         let at_boundary = near_boundary(&mesh, face, &positions, s);
-        let area = texel_areas(&mesh, face, t.width, t.height);
+        let mut at_pixel = vec![u32::MAX; t.width as usize * t.height as usize];
+        for (k, p) in t.texel_pixel.iter().enumerate() {
+            at_pixel[p[1] as usize * t.width as usize + p[0] as usize] = k as u32;
+        }
+        // The shape's points: each texel's piece of the surface (its centroid, weighing its
+        // area), not its surface point; the texel graph and the colours are the texels'.
+        let (area, positions) = texel_pieces(&mesh, &at_pixel, t.width, t.height, &positions);
+        let counted = vec![true; positions.len()];
         let face_chart = pre.get::<u32>("mesh_face_chart")?;
         if face_chart.len() != mesh.triangles.len() {
             return Err(Error::input(pre.path(), "mesh_face_chart does not match the mesh"));
         }
         let chart = face.iter().map(|&f| face_chart[f as usize]).collect();
-        Ok(OnTexels { positions, offsets: off.to_vec(), neighbours: nb.to_vec(), colours, s, counted, at_boundary, area, chart })
+        Ok(OnTexels { positions, offsets: off.to_vec(), neighbours: nb.to_vec(), colours, s, counted, own, at_boundary, area, chart })
     }
 }
 
@@ -557,7 +607,7 @@ pub fn of_texture(pre: &crate::precompute::Precompute, img: &crate::synth::image
 /// [`of_texture`]'s dots one by one (to pool several textures).
 pub fn shapes_of_texture(pre: &crate::precompute::Precompute, img: &crate::synth::image_io::Rgb) -> crate::error::Result<Shapes> {
     let o = OnTexels::read(pre, img)?;
-    Ok(shapes_inside(&o.positions, &o.offsets, &o.neighbours, &o.colours, o.s, &o.counted, &o.at_boundary, &o.area, &o.chart))
+    Ok(shapes_inside(&o.positions, &o.offsets, &o.neighbours, &o.colours, o.s, &o.counted, &o.own, &o.at_boundary, &o.area, &o.chart))
 }
 
 /// What the measure saw, as a W×H image to look at: dot texels black (continued border texels
@@ -569,14 +619,14 @@ pub fn mask(pre: &crate::precompute::Precompute, img: &crate::synth::image_io::R
     let seg = segment(&o.offsets, &o.neighbours, &o.colours);
     let mut colour = vec![[1.0f32; 3]; o.positions.len()];
     for c in &seg.components {
-        let speck = c.iter().filter(|&&t| o.counted[t]).count() < MIN_TEXELS;
+        let speck = c.iter().filter(|&&t| o.own[t]).count() < MIN_TEXELS;
         let cut = c.iter().any(|&t| o.at_boundary[t]);
         for &t in c {
             colour[t] = if cut {
                 [0.95, 0.55, 0.1]
             } else if speck {
                 [0.9, 0.1, 0.1]
-            } else if !o.counted[t] {
+            } else if !o.own[t] {
                 [0.1, 0.1, 0.6]
             } else if !seg.dot_class[t] {
                 [0.1, 0.45, 0.1]
@@ -630,7 +680,7 @@ pub fn line_angle(a: DVec3, b: DVec3) -> f64 {
 pub fn orientations(pre: &crate::precompute::Precompute, img: &crate::synth::image_io::Rgb) -> crate::error::Result<Vec<Orientation>> {
     use crate::error::Error;
     let o = OnTexels::read(pre, img)?;
-    let shapes = shapes_inside(&o.positions, &o.offsets, &o.neighbours, &o.colours, o.s, &o.counted, &o.at_boundary, &o.area, &o.chart);
+    let shapes = shapes_inside(&o.positions, &o.offsets, &o.neighbours, &o.colours, o.s, &o.counted, &o.own, &o.at_boundary, &o.area, &o.chart);
     let frame = pre.get::<f32>("texel_frame")?;
     let face = pre.get::<u32>("texel_triangle")?;
     if frame.len() != 9 * o.positions.len() {
@@ -688,4 +738,175 @@ pub fn orientations(pre: &crate::precompute::Precompute, img: &crate::synth::ima
             })
         })
         .collect())
+}
+
+/// Dots of a known shape painted straight onto texels, no synthesis: the measure's ground
+/// truth ([`painted`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Painted {
+    /// The balls' centres (world).
+    pub centres: Vec<DVec3>,
+    /// Per texel RGB in [0, 1]: the dot exemplar's colours
+    /// ([`crate::measure::dot_exemplar::DOT`], `GROUND`) mixed by the texel's coverage.
+    pub colours: Vec<f32>,
+}
+
+/// Round dots painted at texel `positions` (texel size `s`): balls of radius `radius`·s cut by
+/// the surface, around centres sampled evenly over the surface by Poisson-disk sampling on the
+/// texels (the texels in an order hashed from `seed`, each taken as a centre when it is at
+/// least `pitch`·s from every centre taken; then moved off its texel's centre by a hashed
+/// offset of up to ½ s per axis, so no dot is digitized symmetrically). A texel's colour is
+/// its own 3D position's: coverage clamp(½ + (radius·s − d)/s, 0, 1) at distance d from the
+/// nearest centre, the edge antialiased over one texel size as the generated exemplar's
+/// (4×4 supersampled) edge is. Continued border texels are painted from their own points like
+/// any texel, so a dot a seam crosses is as round on both sides as the surface makes it.
+///
+/// The measure lays each texel at its straight-line distance from the dot's centre
+/// ([`flattened_covariance`]), so a ball's cut is, to it, a disc of radius `radius`·s (less
+/// the centre's small offset from the surface) whatever the surface's curvature: a perfect
+/// dot, which must measure aspect ≈ 1 crossed by a seam or not.
+pub fn painted(positions: &[DVec3], s: f64, radius: f64, pitch: f64, seed: u64) -> Painted {
+    let hash = |i: u64, k: u64| {
+        let mut z = i.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ k.wrapping_mul(0xBF58_476D_1CE4_E5B9) ^ seed.wrapping_mul(0x94D0_49BB_1331_11EB);
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    };
+    let unit = |i: usize, k: u64| (hash(i as u64, k) >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+    // A uniform grid of cells `pitch`·s wide over the texels: a candidate is checked against
+    // the centres of its cell and the 26 around it.
+    let cell = (pitch * s).max(f64::MIN_POSITIVE);
+    let key = |p: DVec3| [(p.x / cell).floor() as i64, (p.y / cell).floor() as i64, (p.z / cell).floor() as i64];
+    let mut grid: std::collections::HashMap<[i64; 3], Vec<DVec3>> = std::collections::HashMap::new();
+    let near = |grid: &std::collections::HashMap<[i64; 3], Vec<DVec3>>, p: DVec3, within: f64| {
+        let k = key(p);
+        let mut best = f64::INFINITY;
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    for q in grid.get(&[k[0] + dx, k[1] + dy, k[2] + dz]).into_iter().flatten() {
+                        best = best.min(q.distance(p));
+                    }
+                }
+            }
+        }
+        best < within
+    };
+    let mut order: Vec<usize> = (0..positions.len()).collect();
+    order.sort_by_key(|&i| hash(i as u64, 3));
+    let mut centres = Vec::new();
+    for i in order {
+        let p = positions[i];
+        if !near(&grid, p, pitch * s) {
+            let c = p + DVec3::new(unit(i, 0), unit(i, 1), unit(i, 2)) * s;
+            grid.entry(key(p)).or_default().push(c);
+            centres.push(c);
+        }
+    }
+    // Each texel against the centres of its cell and the 26 around it: they hold every centre
+    // within `pitch`·s, and one farther covers nothing (pitch > radius + ½).
+    let mut cgrid: std::collections::HashMap<[i64; 3], Vec<DVec3>> = std::collections::HashMap::new();
+    for &c in &centres {
+        cgrid.entry(key(c)).or_default().push(c);
+    }
+    use crate::measure::dot_exemplar::{DOT, GROUND};
+    let colours = positions
+        .iter()
+        .flat_map(|&p| {
+            let k = key(p);
+            let mut d = f64::INFINITY;
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        for q in cgrid.get(&[k[0] + dx, k[1] + dy, k[2] + dz]).into_iter().flatten() {
+                            d = d.min(q.distance(p));
+                        }
+                    }
+                }
+            }
+            let cover = (0.5 + (radius * s - d) / s).clamp(0.0, 1.0) as f32;
+            (0..3).map(move |c| GROUND[c] + cover * (DOT[c] - GROUND[c]))
+        })
+        .collect();
+    Painted { centres, colours }
+}
+
+/// Per texel, the piece of the surface its pixel square covers: the square clipped to every
+/// UV triangle it overlaps, mapped to the surface through each triangle's UV→3D map. Returns
+/// each piece's surface area (world units²) and its centroid on the surface (world; the
+/// texel's `fallback` point where the piece has no area). The used texels are exactly the
+/// squares some triangle overlaps with positive area (`precompute::texels`), so the pieces
+/// tile the surface: each bit of surface is counted once, on whichever side of a seam it lies,
+/// at its own place. `at_pixel`: the texel at each pixel (row-major, W×H; `u32::MAX` unused).
+pub fn texel_pieces(mesh: &crate::mesh::Mesh, at_pixel: &[u32], width: u32, height: u32, fallback: &[DVec3]) -> (Vec<f64>, Vec<DVec3>) {
+    use glam::DVec2;
+    let n = fallback.len();
+    let (mut area, mut moment) = (vec![0.0f64; n], vec![DVec3::ZERO; n]);
+    for f in 0..mesh.triangles.len() {
+        let t = crate::precompute::texels::pixel_corners(mesh, f, width, height);
+        let d = (t[1] - t[0]).perp_dot(t[2] - t[0]);
+        if d == 0.0 || !d.is_finite() {
+            continue;
+        }
+        let p = mesh.triangles[f].map(|v| mesh.positions[v as usize]);
+        let world = (p[1] - p[0]).cross(p[2] - p[0]).length() / 2.0;
+        let density = world / (d.abs() / 2.0);
+        // Pixel-space point → world through the face's barycentrics.
+        let to_world = |q: DVec2| {
+            let (b1, b2) = ((q - t[0]).perp_dot(t[2] - t[0]) / d, (t[1] - t[0]).perp_dot(q - t[0]) / d);
+            p[0] * (1.0 - b1 - b2) + p[1] * b1 + p[2] * b2
+        };
+        let lo = t[0].min(t[1]).min(t[2]).floor().max(DVec2::ZERO);
+        let hi = t[0].max(t[1]).max(t[2]).ceil().min(DVec2::new(width as f64, height as f64));
+        // The triangle counter-clockwise in pixel space, its edges as half-planes.
+        let tri = if d > 0.0 { [t[0], t[1], t[2]] } else { [t[0], t[2], t[1]] };
+        for y in lo.y as usize..hi.y as usize {
+            for x in lo.x as usize..hi.x as usize {
+                let k = at_pixel[y * width as usize + x];
+                if k == u32::MAX {
+                    continue;
+                }
+                let (x0, y0) = (x as f64, y as f64);
+                let mut poly = vec![DVec2::new(x0, y0), DVec2::new(x0 + 1.0, y0), DVec2::new(x0 + 1.0, y0 + 1.0), DVec2::new(x0, y0 + 1.0)];
+                for e in 0..3 {
+                    let (a, b) = (tri[e], tri[(e + 1) % 3]);
+                    let side = |q: DVec2| (b - a).perp_dot(q - a);
+                    let mut out = Vec::with_capacity(poly.len() + 1);
+                    for i in 0..poly.len() {
+                        let (c, n) = (poly[i], poly[(i + 1) % poly.len()]);
+                        let (sc, sn) = (side(c), side(n));
+                        if sc >= 0.0 {
+                            out.push(c);
+                        }
+                        if (sc >= 0.0) != (sn >= 0.0) {
+                            out.push(c + (n - c) * (sc / (sc - sn)));
+                        }
+                    }
+                    poly = out;
+                    if poly.len() < 3 {
+                        break;
+                    }
+                }
+                if poly.len() < 3 {
+                    continue;
+                }
+                // Area and centroid of the clipped polygon (shoelace).
+                let (mut a2, mut c) = (0.0, DVec2::ZERO);
+                for i in 0..poly.len() {
+                    let (u, v) = (poly[i], poly[(i + 1) % poly.len()]);
+                    let cr = u.perp_dot(v);
+                    a2 += cr;
+                    c += (u + v) * cr;
+                }
+                if a2 <= 0.0 {
+                    continue;
+                }
+                let a = a2 / 2.0 * density;
+                area[k as usize] += a;
+                moment[k as usize] += to_world(c / (3.0 * a2)) * a;
+            }
+        }
+    }
+    let centroid = (0..n).map(|k| if area[k] > 0.0 { moment[k] / area[k] } else { fallback[k] }).collect();
+    (area, centroid)
 }
