@@ -24,6 +24,17 @@
 //!    keeps each texture, its tables, the exemplar and the measure's mask (`dots::mask`) in
 //!    DIR/<mesh>-seed<N>; `DOTS_FROM=DIR` measures such kept textures again without
 //!    synthesizing (the seeds kept of those named). Why these defaults: see docs/measures.md.
+//!    `DOTS_UNTIED=1` synthesizes without border ties (synth's `--untied`), a control. Under
+//!    the crossed/inside split, the same split within each half of the dots by their bend
+//!    (`dots::Dot::bend`): seams lie where the surface bends, so crossed and inside are
+//!    compared at equal bend.
+//! 2b. **Painted dots** (`painted`, not in the default parts): the dot measure's ground truth,
+//!    no synthesis. Round dots painted straight onto the texels (`dots::painted`: balls of
+//!    `PAINT_R` texel sizes, default 5, the exemplar's, Poisson-disk centres `PAINT_PITCH`
+//!    apart, default 16, the edge antialiased over one texel) of the same tables as part 2
+//!    (`DOTS_MESHES` and the flat grid, at each of `PAINT_RES`, default 128,256), one centre set
+//!    per seed of `PAINT_SEEDS` (default 0,1,2), measured through the written texture as a
+//!    synthesized one is; crossed / inside and by bend as in part 2.
 //! 3. **Precompute time** on bunny at `PRECOMPUTE_RES`² (default 1024, 6 levels): the old rule
 //!    and the new one, alternating, best of `PRECOMPUTE_REPS` (default 3) each, wall and CPU
 //!    seconds (CPU time is the steadier figure on a shared machine), as ratios.
@@ -35,7 +46,7 @@
 //!    alternating in every round, best of `PRECOMPUTE_REPS`: wall and child CPU seconds, CPU
 //!    per texel (the head's unwrap format 4 has more texels), as ratios to the base.
 //!
-//! `SEAMS_PARTS` (default `seams,dots,precompute`; also `precompute-base`) picks the parts to
+//! `SEAMS_PARTS` (default `seams,dots,precompute`; also `precompute-base`, `painted`) picks the parts to
 //! run. `DOTS_TANGENTS` is the dots part's `--tangents` rule (default the product's, smooth).
 //!
 //! Environment: `SEAMS_MESHES` (comma-separated names under assets/meshes, default
