@@ -33,7 +33,7 @@
 //!    `PAINT_R` texel sizes, default 5, the exemplar's, Poisson-disk centres `PAINT_PITCH`
 //!    apart, default 16, the edge antialiased over one texel) of the same tables as part 2
 //!    (`DOTS_MESHES` and the flat grid, at each of `PAINT_RES`, default 128,256), one centre set
-//!    per seed of `PAINT_SEEDS` (default 0,1,2), measured through the written texture as a
+//!    per seed of `PAINT_SEEDS` (default 0–9), measured through the written texture as a
 //!    synthesized one is; crossed / inside and by bend as in part 2.
 //! 3. **Precompute time** on bunny at `PRECOMPUTE_RES`² (default 1024, 6 levels): the old rule
 //!    and the new one, alternating, best of `PRECOMPUTE_REPS` (default 3) each, wall and CPU
@@ -503,12 +503,12 @@ fn main() {
     // of PAINT_RES, default 128,256, border rule Continue, DOTS_TANGENTS), written as a texture
     // (used texels at their pixels, 8-bit) and measured through `dots::shapes_of_texture`
     // exactly as a synthesized texture is; one centre set per seed of PAINT_SEEDS (default
-    // 0,1,2), pooled. A perfect dot must measure ≈ 1 whether a seam crosses it or not.
+    // 0–9), pooled. A perfect dot must measure ≈ 1 whether a seam crosses it or not.
     let mut painted_json = Vec::new();
     if parts.split(',').any(|p| p == "painted") {
         let paint_r: f64 = env("PAINT_R", "5").parse().expect("PAINT_R: a radius in texel sizes");
         let paint_pitch: f64 = env("PAINT_PITCH", "16").parse().expect("PAINT_PITCH: a distance in texel sizes");
-        let paint_seeds: Vec<u64> = env("PAINT_SEEDS", "0,1,2").split(',').map(|v| v.trim().parse().expect("PAINT_SEEDS: comma-separated seeds")).collect();
+        let paint_seeds: Vec<u64> = env("PAINT_SEEDS", "0,1,2,3,4,5,6,7,8,9").split(',').map(|v| v.trim().parse().expect("PAINT_SEEDS: comma-separated seeds")).collect();
         for res in env("PAINT_RES", "128,256").split(',').map(|v| v.trim().parse::<u32>().expect("PAINT_RES: comma-separated resolutions")) {
             println!("painted dots ({res}², radius {paint_r} s, pitch {paint_pitch} s, tangents {}, unwrap format {}, seeds {paint_seeds:?} pooled; no synthesis):", dot_tangents.spec(), unwrap::FORMAT_VERSION);
             println!("      {:<14} {:>7} {:>5} {:>14} {:>15} {:>12} {:>10} {:>10} {:>17} | {:>22} {:>22}", "mesh", "centres", "dots", "median aspect", "95% CI", "mean radius", "radius cv", "− flat", "− flat 95% CI", "inside one chart", "crossed by a seam");
