@@ -280,11 +280,12 @@ fn dot_axes_follow_the_painted_elongation() {
 /// alike*: the unwrap cuts charts where the surface bends, and a ball cut by a strongly bent
 /// surface is not round (flattened by the measure it is longer across the bend), so crossed
 /// and inside are compared in the half of the dots below the mesh's median bend
-/// (`dots::Dot::bend`). Measured (`-- --nocapture`): flatter half spot inside 1.008 / crossed
-/// 1.008, cheburashka 1.004 / 1.012; flat grid 1.003. Bounds: crossed and inside within 0.015
-/// of each other and of the flat grid. With each texel at its surface point weighing a whole
-/// pixel (the measure before `dots::texel_pieces`) spot's crossed dots measured 1.026 over all
-/// bends, now 1.015.
+/// (`dots::Dot::bend`). Measured (`-- --nocapture`): flatter half spot inside 1.0078 /
+/// crossed 1.0093, cheburashka 1.0041 / 1.0113; flat grid 1.0026. Bounds: crossed within 0.01
+/// of inside, both within 0.012 of the flat grid. The measure before `dots::texel_pieces`
+/// (each texel at its surface point weighing a whole pixel, continued border texels left
+/// out) fails them: flatter half spot 1.0079 / 1.0167, cheburashka 1.0043 / 1.0178 (crossed
+/// 0.014 and 0.015 above the flat grid); over all bends spot's crossed dots 1.026, now 1.015.
 #[test]
 fn painted_dots_are_as_round_across_a_seam_as_inside_a_chart() {
     let res = 128;
@@ -328,7 +329,7 @@ fn painted_dots_are_as_round_across_a_seam_as_inside_a_chart() {
         // thin parts, is two).
         assert!(shapes.dots.len() >= centres && shapes.dots.len() <= centres + centres / 10, "{name}: {} dots of {centres} balls", shapes.dots.len());
         assert!(ni >= 15 && nc >= 15, "{name}: {ni} inside, {nc} crossed");
-        assert!((crossed - inside).abs() < 0.015, "{name}: crossed {crossed} vs inside {inside}");
-        assert!(crossed - flat.median_aspect < 0.015 && inside - flat.median_aspect < 0.015, "{name}: {crossed} / {inside} vs flat {}", flat.median_aspect);
+        assert!((crossed - inside).abs() < 0.01, "{name}: crossed {crossed} vs inside {inside}");
+        assert!(crossed - flat.median_aspect < 0.012 && inside - flat.median_aspect < 0.012, "{name}: {crossed} / {inside} vs flat {}", flat.median_aspect);
     }
 }
