@@ -9,9 +9,14 @@
 //! and permissions as for any new file (0666 less the umask; tempfile's default is 0600).
 
 use crate::error::{Error, Result};
-use std::io::{BufWriter, Write};
+use std::io::{BufWriter, Seek, Write};
 use std::path::{Path, PathBuf};
 use tempfile::NamedTempFile;
+
+/// What [`write_with_seek`]'s closure writes into: a writer that can also go back (to fill in a
+/// header whose checksum covers bytes written after it).
+pub trait WriteSeek: Write + Seek {}
+impl<T: Write + Seek> WriteSeek for T {}
 
 /// A file being written; becomes visible under its final name only on [`AtomicFile::commit`].
 /// Dropped without commit, the temporary file is removed.
@@ -86,6 +91,18 @@ pub fn write_with(
     f.commit()
 }
 
+/// [`write_with`] for a closure that also seeks (the buffered writer flushes before it moves);
+/// atomically committed only if it succeeds.
+pub fn write_with_seek(
+    dest: impl AsRef<Path>,
+    fill: impl FnOnce(&mut dyn WriteSeek) -> std::io::Result<()>,
+) -> Result<PathBuf> {
+    let mut f = AtomicFile::create(dest)?;
+    let tmp = f.tmp.clone();
+    fill(f.writer()).map_err(|e| Error::io(&tmp, e))?;
+    f.commit()
+}
+
 /// Remove the `.tmp-<pid>-…` files in `dir` whose writer process is gone (killed mid-write).
 /// Callers hold the directory's cache lock, so no live writer of ours is inside; the process
 /// check only spares an unrelated live process that reused the pid. Errors are ignored: a
@@ -128,6 +145,25 @@ mod tests {
         drop(f);
         let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
         assert_eq!(names, vec![std::ffi::OsString::from("out.bin")]);
+    }
+
+    /// write_with_seek: a header filled in after the payload lands at the start, and the file is
+    /// exactly what was written (a payload larger than the buffer goes around it).
+    #[test]
+    fn write_with_seek_fills_in_the_front() {
+        use std::io::SeekFrom;
+        let dir = tempfile::tempdir().unwrap();
+        let payload: Vec<u8> = (0..((3 << 20) + 12_345)).map(|i| (i % 253) as u8).collect();
+        let dest = write_with_seek(dir.path().join("s.bin"), |w| {
+            w.write_all(&[0u8; 8])?;
+            w.write_all(&payload)?;
+            w.seek(SeekFrom::Start(0))?;
+            w.write_all(b"HEADER!!")
+        })
+        .unwrap();
+        let got = std::fs::read(dest).unwrap();
+        assert_eq!(&got[..8], b"HEADER!!");
+        assert_eq!(&got[8..], &payload[..]);
     }
 
     /// Written files get the permissions of any new file (0666 less the umask), not tempfile's

@@ -91,6 +91,28 @@ fn same_inputs_give_the_same_bytes_whatever_the_thread_count() {
     assert!(a == b && b == c);
 }
 
+/// The streaming writer (each piece hashed then written, header written last over reserved
+/// zeros, writes split into bounded calls) writes exactly the plain serialization
+/// (`file::to_bytes`: hash everything, then header, table and payload in a row). At 512² the
+/// level-0 sections are several MiB, so pieces and write chunks split them.
+#[test]
+fn the_streaming_writer_writes_the_plain_serialization() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mesh = shapes::cube(6);
+    let p = Params { width: 512, height: 512, levels: 3, tangents: TangentRule::Smooth { curvature_weight: 0.0 } };
+    let c = compute(&mesh, &p).unwrap();
+    let (key, upstream) = ("ef".repeat(32), "01".repeat(32));
+    let path = file::write(&tmp.path().join("s.stp"), &key, &upstream, &p, &c).unwrap();
+    let written = std::fs::read(&path).unwrap();
+    let plain = file::to_bytes(&key, &upstream, &p, &c);
+    let level0 = c.tables.levels[0].tap_index.len() * 4;
+    assert!(level0 > 4 << 20, "level 0 too small to split: {level0} bytes");
+    assert_eq!(written.len(), plain.len());
+    assert!(written == plain, "first difference at byte {:?}", written.iter().zip(&plain).position(|(a, b)| a != b));
+    let f = Precompute::open(&path).unwrap();
+    assert_eq!(f.tables().levels[0].tap_index, &c.tables.levels[0].tap_index[..]);
+}
+
 #[test]
 fn every_parameter_changes_the_key() {
     let base = Params { width: 64, height: 64, levels: 6, tangents: TangentRule::Paper };

@@ -70,8 +70,9 @@ pub fn group_taps(
         }
         // Still inside the centre group at the far end (a group elongated along the tap):
         // the neighbour in this direction lies further on; walk on, up to twice the length.
-        let far_in_centre = look.nearest(scratch[SAMPLES - 1]).is_some_and(|t| texel_group[t as usize] == me);
-        if found[k].is_none() && far_in_centre {
+        // (Only asked when no sample found a neighbour: the far end's lookup is a pure function
+        // of the point, so skipping it elsewhere changes nothing but the time.)
+        if found[k].is_none() && look.nearest(scratch[SAMPLES - 1]).is_some_and(|t| texel_group[t as usize] == me) {
             let _ = surf.walk(start, d, 2.0 * s * l, 2 * SAMPLES, scratch);
             if let Some(h) = scratch.iter().skip(SAMPLES).find_map(adjacent) {
                 found[k] = Some(h);

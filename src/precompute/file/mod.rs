@@ -14,4 +14,4 @@ pub mod write;
 
 pub use layout::{DType, Elem, Header, RawEntry, RawHeader, SectionInfo, ALIGN, ENTRY_BYTES, FORMAT_VERSION, HEADER_BYTES, MAGIC};
 pub use read::Precompute;
-pub use write::{meta_json, reseal, write};
+pub use write::{meta_json, reseal, to_bytes, write};

@@ -7,7 +7,7 @@ use bytemuck::Zeroable;
 use crate::precompute::{Computed, LevelStats, Params, TangentRule};
 use crate::error::Result;
 use crate::tables::{CORNERS, TAPS};
-use std::io::Write;
+use std::io::SeekFrom;
 use std::path::{Path, PathBuf};
 
 enum Data<'a> {
@@ -118,15 +118,16 @@ fn sections<'a>(key: &str, upstream: &str, params: &Params, c: &'a Computed) -> 
     v.push(owned("stats", &[l, LevelStats::FIELDS.len()], c.stats.iter().flat_map(|s| s.to_array()).collect::<Vec<u64>>()));
     v.push(borrowed("texel_size", &[l], &c.texel_size));
     let m = &c.mesh;
-    v.push(owned("mesh_positions", &[m.positions.len(), 3], m.positions.iter().flat_map(|p| p.to_array()).collect::<Vec<f64>>()));
+    // glam's vectors are plain #[repr(C)] f64s (x, y[, z]): their slices are the sections' bytes.
+    v.push(borrowed("mesh_positions", &[m.positions.len(), 3], bytemuck::cast_slice::<glam::DVec3, f64>(&m.positions)));
     v.push(borrowed("mesh_triangles", &[m.triangles.len(), 3], bytemuck::cast_slice::<[u32; 3], u32>(&m.triangles)));
-    v.push(owned("mesh_uvs", &[m.uvs.len(), 2], m.uvs.iter().flat_map(|p| p.to_array()).collect::<Vec<f64>>()));
+    v.push(borrowed("mesh_uvs", &[m.uvs.len(), 2], bytemuck::cast_slice::<glam::DVec2, f64>(&m.uvs)));
     v.push(borrowed("mesh_uv_triangles", &[m.uv_triangles.len(), 3], bytemuck::cast_slice::<[u32; 3], u32>(&m.uv_triangles)));
     v.push(borrowed("mesh_face_chart", &[m.triangles.len()], &c.face_chart));
     v.push(borrowed("texel_pixel", &[n, 2], bytemuck::cast_slice::<[u32; 2], u32>(&t.texel_pixel)));
     v.push(owned("texel_triangle", &[n], c.texel_point.iter().map(|p| p.face).collect::<Vec<u32>>()));
     v.push(owned("texel_barycentric", &[n, 3], c.texel_point.iter().flat_map(|p| p.bary).collect::<Vec<f64>>()));
-    v.push(owned("texel_position", &[n, 3], c.texel_position.iter().flat_map(|p| p.to_array()).collect::<Vec<f64>>()));
+    v.push(borrowed("texel_position", &[n, 3], bytemuck::cast_slice::<glam::DVec3, f64>(&c.texel_position)));
     v.push(owned("texel_frame", &[n, 3, 3], c.texel_frame.iter().flat_map(|f| f.iter().flat_map(|r| r.to_array().map(|x| x as f32))).collect::<Vec<f32>>()));
     v.push(borrowed("level0_landing", &[n, TAPS - 1, 3], bytemuck::cast_slice::<[f32; 3], f32>(&c.level0_landing)));
     let g = c.gutter.pixel.len();
@@ -154,8 +155,17 @@ fn sections<'a>(key: &str, upstream: &str, params: &Params, c: &'a Computed) -> 
     v
 }
 
-/// Write `c` to `dest` atomically.
-pub fn write(dest: &Path, key: &str, upstream: &str, params: &Params, c: &Computed) -> Result<PathBuf> {
+/// Where every section goes: the sections in file order, their payload offsets, the end of the
+/// section table, the start of the payload and the file's length.
+struct Plan<'a> {
+    secs: Vec<Out<'a>>,
+    offsets: Vec<usize>,
+    table_end: usize,
+    payload_start: usize,
+    file_bytes: usize,
+}
+
+fn plan<'a>(key: &str, upstream: &str, params: &Params, c: &'a Computed) -> Plan<'a> {
     let secs = sections(key, upstream, params, c);
     let table_end = HEADER_BYTES + secs.len() * ENTRY_BYTES;
     let payload_start = align(table_end);
@@ -165,57 +175,107 @@ pub fn write(dest: &Path, key: &str, upstream: &str, params: &Params, c: &Comput
         offsets.push(at);
         at = align(at + s.bytes().len());
     }
-    let file_bytes = at;
-    // Payload hash over exactly the bytes written after the header (padding included).
-    let zeros = [0u8; ALIGN];
-    let mut hasher = blake3::Hasher::new();
-    let mut pos = payload_start;
-    for (s, &off) in secs.iter().zip(&offsets) {
-        hasher.update(&zeros[..off - pos]);
-        hasher.update_rayon(s.bytes());
-        pos = off + s.bytes().len();
-    }
-    hasher.update(&zeros[..file_bytes - pos]);
-    let payload_hash = *hasher.finalize().as_bytes();
+    Plan { secs, offsets, table_end, payload_start, file_bytes: at }
+}
 
-    let mut header = RawHeader {
-        magic: *MAGIC,
-        version: FORMAT_VERSION,
-        header_bytes: table_end as u32,
-        sections: secs.len() as u32,
-        tangents: params.tangents.code(),
-        width: params.width,
-        height: params.height,
-        levels: params.levels as u32,
-        file_bytes: file_bytes as u64,
-        payload_hash,
-        ..RawHeader::zeroed()
-    };
-    put_str(&mut header.key, key);
-    put_str(&mut header.upstream, upstream);
-    let mut head = Vec::with_capacity(payload_start);
-    head.extend_from_slice(bytemuck::bytes_of(&header));
-    for (s, &off) in secs.iter().zip(&offsets) {
-        let mut e = RawEntry { dtype: s.dtype as u32, rank: s.shape.len() as u32, offset: off as u64, nbytes: s.bytes().len() as u64, ..RawEntry::zeroed() };
-        put_str(&mut e.name, &s.name);
-        e.shape[..s.shape.len()].copy_from_slice(&s.shape);
-        head.extend_from_slice(bytemuck::bytes_of(&e));
-    }
-    head.resize(payload_start, 0);
-    // The header hash is taken with its own field zeroed (as it is in `header` now).
-    let header_hash = *blake3::hash(&head[..table_end]).as_bytes();
-    head[HEADER_HASH].copy_from_slice(&header_hash);
-
-    crate::atomic::write_with(dest, |w: &mut dyn Write| {
-        w.write_all(&head)?;
-        let mut pos = payload_start;
-        for (s, &off) in secs.iter().zip(&offsets) {
-            w.write_all(&zeros[..off - pos])?;
-            w.write_all(s.bytes())?;
+impl Plan<'_> {
+    /// The payload in file order as (padding before the section, the section's bytes), then
+    /// the padding after the last one: exactly the bytes after the header, the ones the
+    /// payload hash covers.
+    fn pieces(&self) -> Vec<(&[u8], &[u8])> {
+        static ZEROS: [u8; ALIGN] = [0; ALIGN];
+        let mut out = Vec::with_capacity(self.secs.len() + 1);
+        let mut pos = self.payload_start;
+        for (s, &off) in self.secs.iter().zip(&self.offsets) {
+            out.push((&ZEROS[..off - pos], s.bytes()));
             pos = off + s.bytes().len();
         }
-        w.write_all(&zeros[..file_bytes - pos])
+        out.push((&ZEROS[..self.file_bytes - pos], &[][..]));
+        out
+    }
+
+    /// Header and section table, padded to the payload, with both hashes filled in.
+    fn head(&self, key: &str, upstream: &str, params: &Params, payload_hash: [u8; 32]) -> Vec<u8> {
+        let mut header = RawHeader {
+            magic: *MAGIC,
+            version: FORMAT_VERSION,
+            header_bytes: self.table_end as u32,
+            sections: self.secs.len() as u32,
+            tangents: params.tangents.code(),
+            width: params.width,
+            height: params.height,
+            levels: params.levels as u32,
+            file_bytes: self.file_bytes as u64,
+            payload_hash,
+            ..RawHeader::zeroed()
+        };
+        put_str(&mut header.key, key);
+        put_str(&mut header.upstream, upstream);
+        let mut head = Vec::with_capacity(self.payload_start);
+        head.extend_from_slice(bytemuck::bytes_of(&header));
+        for (s, &off) in self.secs.iter().zip(&self.offsets) {
+            let mut e = RawEntry { dtype: s.dtype as u32, rank: s.shape.len() as u32, offset: off as u64, nbytes: s.bytes().len() as u64, ..RawEntry::zeroed() };
+            put_str(&mut e.name, &s.name);
+            e.shape[..s.shape.len()].copy_from_slice(&s.shape);
+            head.extend_from_slice(bytemuck::bytes_of(&e));
+        }
+        head.resize(self.payload_start, 0);
+        // The header hash is taken with its own field zeroed (as it is in `header` now).
+        let header_hash = *blake3::hash(&head[..self.table_end]).as_bytes();
+        head[HEADER_HASH].copy_from_slice(&header_hash);
+        head
+    }
+}
+
+/// Bytes hashed and then written at a time: small enough that the write reads them from the
+/// cache the hash just pulled them into (one pass over the tables' memory instead of two), and
+/// the buffered writer's capacity, so a full piece goes to the file without a copy into it.
+/// It also bounds each `write(2)`: the previous writer handed the kernel a whole section per call
+/// (the level-0 sections are 100–200 MB at 1024²), and a single-thread bunny 1024² run spent
+/// 0.98–1.40 s of system time then (5 runs: this product and the one before issue 11, which
+/// writes the same way) against 0.47–0.88 s with 1 MiB calls (8 runs), the difference in the
+/// kernel's copy into the page cache (`copy_folio_from_iter_atomic`) on this ext4 machine.
+const PIECE: usize = 1 << 20;
+
+/// Write `c` to `dest` atomically. One pass over the sections: each piece is hashed and
+/// written while it is in the cache; the header, whose payload hash covers everything after
+/// it, is written last over the zeros reserved for it. The bytes are those of [`to_bytes`].
+pub fn write(dest: &Path, key: &str, upstream: &str, params: &Params, c: &Computed) -> Result<PathBuf> {
+    let plan = plan(key, upstream, params, c);
+    crate::atomic::write_with_seek(dest, |w| {
+        w.write_all(&vec![0u8; plan.payload_start])?;
+        let mut hasher = blake3::Hasher::new();
+        for (pad, bytes) in plan.pieces() {
+            hasher.update(pad);
+            w.write_all(pad)?;
+            for piece in bytes.chunks(PIECE) {
+                hasher.update_rayon(piece);
+                w.write_all(piece)?;
+            }
+        }
+        let head = plan.head(key, upstream, params, *hasher.finalize().as_bytes());
+        w.seek(SeekFrom::Start(0))?;
+        w.write_all(&head)
     })
+}
+
+/// The file [`write`] writes, in memory, built the plain way: hash the payload, then lay out
+/// header, table and payload one after the other (the reference the streaming writer is
+/// tested against; also for tools that want the bytes without a file).
+pub fn to_bytes(key: &str, upstream: &str, params: &Params, c: &Computed) -> Vec<u8> {
+    let plan = plan(key, upstream, params, c);
+    let mut hasher = blake3::Hasher::new();
+    for (pad, bytes) in plan.pieces() {
+        hasher.update(pad);
+        hasher.update_rayon(bytes);
+    }
+    let mut out = plan.head(key, upstream, params, *hasher.finalize().as_bytes());
+    out.reserve(plan.file_bytes - out.len());
+    for (pad, bytes) in plan.pieces() {
+        out.extend_from_slice(pad);
+        out.extend_from_slice(bytes);
+    }
+    out
 }
 
 /// Recompute both hashes of a precompute file's bytes in place (header checksum, payload
