@@ -232,8 +232,8 @@ impl Plan<'_> {
 /// the buffered writer's capacity, so a full piece goes to the file without a copy into it.
 /// It also bounds each `write(2)`: the previous writer handed the kernel a whole section per call
 /// (the level-0 sections are 100–200 MB at 1024²), and a single-thread bunny 1024² run spent
-/// 0.98–1.40 s of system time then (5 runs: this product and the one before issue 11, which
-/// writes the same way) against 0.47–0.88 s with 1 MiB calls (8 runs), the difference in the
+/// 0.60–1.40 s of system time then (10 runs: this product and the one before issue 11, which
+/// writes the same way) against 0.36–0.88 s with 1 MiB calls (19 runs), the difference in the
 /// kernel's copy into the page cache (`copy_folio_from_iter_atomic`) on this ext4 machine.
 const PIECE: usize = 1 << 20;
 
