@@ -1,11 +1,12 @@
 //! The optimization state that `--resume` continues from, as safetensors: the texels, Adam's
-//! moments, the loss history, and in the metadata the step count and a fingerprint of
+//! moments or L-BFGS's state (its history, the gradient at the iterate, and inside a line
+//! search the trial count and the next step), the loss history, and in the metadata the step count and a fingerprint of
 //! everything the run depends on (a checkpoint of another run is refused, not mixed in).
 
 use super::adam::Adam;
+use super::lbfgs::Lbfgs;
 use crate::error::{Error, Result};
-use safetensors::{tensor::TensorView, Dtype, SafeTensors};
-use std::collections::HashMap;
+use safetensors::{Dtype, SafeTensors};
 use std::path::Path;
 
 pub const FORMAT: &str = "surftex-synth-checkpoint-1";
@@ -15,7 +16,10 @@ pub struct Checkpoint {
     /// Steps done.
     pub step: usize,
     pub texels: Vec<f32>,
+    /// Adam's moments (empty while the scale runs L-BFGS).
     pub adam: Adam,
+    /// L-BFGS's state, while the scale runs L-BFGS (`--optimizer lbfgs`).
+    pub lbfgs: Option<Lbfgs>,
     pub losses: Vec<f64>,
     /// (style, content) parts of each step's loss, for style transfer; empty otherwise.
     pub loss_parts: Vec<[f64; 2]>,
@@ -35,35 +39,76 @@ impl Checkpoint {
     /// A fresh start at step 0 of scale 0 from `texels`.
     pub fn fresh(texels: Vec<f32>, fingerprint: String) -> Checkpoint {
         let n = texels.len();
-        Checkpoint { step: 0, texels, adam: Adam::new(n), losses: Vec::new(), loss_parts: Vec::new(), fingerprint, scale: 0 }
+        Checkpoint { step: 0, texels, adam: Adam::new(n), lbfgs: None, losses: Vec::new(), loss_parts: Vec::new(), fingerprint, scale: 0 }
     }
 
+    /// The checkpoint as safetensors bytes (what [`Checkpoint::write`] writes).
     pub fn to_bytes(&self) -> Result<Vec<u8>> {
+        let mut v = Vec::new();
+        self.write_to(&mut v).map_err(|e| Error::Internal(format!("checkpoint: {e}")))?;
+        Ok(v)
+    }
+
+    /// Write the checkpoint to `path` atomically, streaming the tensors from the state (no
+    /// serialized copy in memory: at 2048² L-BFGS's history alone is 65 MB a pair).
+    pub fn write(&self, path: &Path) -> Result<std::path::PathBuf> {
+        crate::atomic::write_with(path, |w| self.write_to(w))
+    }
+
+    /// The safetensors layout, written by hand so that nothing is copied: an 8-byte header
+    /// length, the header (compact JSON, keys sorted, so two identical states give the same
+    /// bytes; padded with spaces to a multiple of 8), then the tensors' bytes in header order,
+    /// the f64 ones first (8-byte aligned).
+    fn write_to(&self, w: &mut dyn std::io::Write) -> std::io::Result<()> {
         let n = self.texels.len();
         let losses: Vec<u8> = self.losses.iter().flat_map(|v| v.to_le_bytes()).collect();
         let parts: Vec<u8> = self.loss_parts.iter().flatten().flat_map(|v| v.to_le_bytes()).collect();
-        let mut views = vec![
-            ("texels", TensorView::new(Dtype::F32, vec![n], f32_bytes(&self.texels))),
-            ("adam_m", TensorView::new(Dtype::F32, vec![n], f32_bytes(&self.adam.m))),
-            ("adam_v", TensorView::new(Dtype::F32, vec![n], f32_bytes(&self.adam.v))),
-            ("losses", TensorView::new(Dtype::F64, vec![self.losses.len()], &losses)),
-        ];
+        let mut tensors: Vec<(&str, &str, Vec<usize>, &[u8])> = vec![("losses", "F64", vec![self.losses.len()], &losses)];
         if !self.loss_parts.is_empty() {
-            views.push(("loss_parts", TensorView::new(Dtype::F64, vec![self.loss_parts.len(), 2], &parts)));
+            tensors.push(("loss_parts", "F64", vec![self.loss_parts.len(), 2], &parts));
         }
-        let views: Vec<(&str, TensorView)> = views
-            .into_iter()
-            .map(|(k, v)| v.map(|v| (k, v)))
-            .collect::<std::result::Result<_, _>>()
-            .map_err(|e| Error::Internal(format!("checkpoint: {e}")))?;
-        let mut meta = HashMap::new();
-        meta.insert("format".to_string(), FORMAT.to_string());
-        meta.insert("step".to_string(), self.step.to_string());
-        meta.insert("adam_t".to_string(), self.adam.t.to_string());
-        meta.insert("fingerprint".to_string(), self.fingerprint.clone());
-        meta.insert("scale".to_string(), self.scale.to_string());
-        let bytes = safetensors::serialize(views, Some(meta)).map_err(|e| Error::Internal(format!("checkpoint: {e}")))?;
-        Ok(sorted_metadata(bytes))
+        tensors.push(("texels", "F32", vec![n], f32_bytes(&self.texels)));
+        tensors.push(("adam_m", "F32", vec![self.adam.m.len()], f32_bytes(&self.adam.m)));
+        tensors.push(("adam_v", "F32", vec![self.adam.v.len()], f32_bytes(&self.adam.v)));
+        if let Some(l) = &self.lbfgs {
+            tensors.push(("lbfgs_g", "F32", vec![l.g.len()], f32_bytes(&l.g)));
+            tensors.push(("lbfgs_s", "F32", vec![l.pairs(), n], f32_bytes(&l.s)));
+            tensors.push(("lbfgs_y", "F32", vec![l.pairs(), n], f32_bytes(&l.y)));
+        }
+        let mut meta = serde_json::Map::new();
+        let mut put = |k: &str, v: String| {
+            meta.insert(k.to_string(), serde_json::Value::String(v));
+        };
+        put("format", FORMAT.to_string());
+        put("step", self.step.to_string());
+        put("adam_t", self.adam.t.to_string());
+        put("fingerprint", self.fingerprint.clone());
+        put("scale", self.scale.to_string());
+        if let Some(l) = &self.lbfgs {
+            // f64s by their bits: exact, whatever the formatting.
+            put("lbfgs_memory", l.memory.to_string());
+            put("lbfgs_f", l.f.to_bits().to_string());
+            put("lbfgs_trials", l.trials.to_string());
+            put("lbfgs_alpha", l.alpha.to_bits().to_string());
+        }
+        let mut top = serde_json::Map::new();
+        top.insert("__metadata__".to_string(), serde_json::Value::Object(meta));
+        let mut at = 0usize;
+        for (name, dtype, shape, bytes) in &tensors {
+            top.insert(
+                name.to_string(),
+                serde_json::json!({ "dtype": dtype, "shape": shape, "data_offsets": [at, at + bytes.len()] }),
+            );
+            at += bytes.len();
+        }
+        let mut header = canonical(&serde_json::Value::Object(top)).into_bytes();
+        header.resize(header.len().div_ceil(8) * 8, b' ');
+        w.write_all(&(header.len() as u64).to_le_bytes())?;
+        w.write_all(&header)?;
+        for (_, _, _, bytes) in &tensors {
+            w.write_all(bytes)?;
+        }
+        Ok(())
     }
 
     pub fn read(path: &Path) -> Result<Checkpoint> {
@@ -103,51 +148,45 @@ impl Checkpoint {
         if !loss_parts.is_empty() && loss_parts.len() != step {
             return Err(bad("inconsistent sizes".into()));
         }
-        if m.len() != texels.len() || v.len() != texels.len() || losses.len() != step {
+        let lbfgs = if meta.contains_key("lbfgs_memory") {
+            let n = texels.len();
+            let rows = |k: &str| -> Result<Vec<f32>> {
+                let v = f32s(k)?;
+                if n == 0 || v.len() % n != 0 {
+                    return Err(bad(format!("{k} is not a list of texel vectors")));
+                }
+                Ok(v)
+            };
+            let l = Lbfgs {
+                memory: num("lbfgs_memory")? as usize,
+                n,
+                s: rows("lbfgs_s")?,
+                y: rows("lbfgs_y")?,
+                g: f32s("lbfgs_g")?,
+                f: f64::from_bits(num("lbfgs_f")?),
+                trials: num("lbfgs_trials")? as u32,
+                alpha: f64::from_bits(num("lbfgs_alpha")?),
+            };
+            if l.s.len() != l.y.len() || l.pairs() > l.memory || l.memory == 0 || (!l.g.is_empty() && l.g.len() != n) {
+                return Err(bad("inconsistent L-BFGS state".into()));
+            }
+            Some(l)
+        } else {
+            None
+        };
+        let adam_n = if lbfgs.is_some() { 0 } else { texels.len() };
+        if m.len() != adam_n || v.len() != adam_n || losses.len() != step {
             return Err(bad("inconsistent sizes".into()));
         }
-        let mut adam = Adam::new(texels.len());
+        let mut adam = Adam::new(adam_n);
         adam.m = m;
         adam.v = v;
         adam.t = num("adam_t")?;
         let fingerprint = meta.get("fingerprint").cloned().ok_or_else(|| bad("missing fingerprint".into()))?;
         // Checkpoints from before coarse-to-fine runs have no scale: they are single-scale.
         let scale = if meta.contains_key("scale") { num("scale")? as usize } else { 0 };
-        Ok(Checkpoint { step, texels, adam, losses, loss_parts, fingerprint, scale })
+        Ok(Checkpoint { step, texels, adam, lbfgs, losses, loss_parts, fingerprint, scale })
     }
-}
-
-/// The same safetensors bytes with `__metadata__`'s keys in sorted order. `safetensors::serialize`
-/// takes the metadata as a `HashMap` and writes it in that map's (per-process random) order, so
-/// two identical runs gave different checkpoint bytes; the tensors' entries are already in a
-/// fixed order. The header keeps its length (same keys and values), so offsets stay valid.
-fn sorted_metadata(mut bytes: Vec<u8>) -> Vec<u8> {
-    use std::collections::BTreeMap;
-    let Some(n) = bytes.get(..8).map(|b| u64::from_le_bytes(b.try_into().unwrap()) as usize) else { return bytes };
-    let Some(header) = bytes.get(8..8 + n) else { return bytes };
-    let Ok(mut top) = serde_json::from_slice::<BTreeMap<String, serde_json::Value>>(header) else { return bytes };
-    if let Some(serde_json::Value::Object(m)) = top.get("__metadata__") {
-        let sorted: BTreeMap<String, serde_json::Value> = m.clone().into_iter().collect();
-        top.insert("__metadata__".into(), serde_json::to_value(sorted).unwrap_or_default());
-    }
-    // Tensor entries and metadata, each written with sorted keys.
-    let mut text = String::from("{");
-    for (i, (k, v)) in top.iter().enumerate() {
-        if i > 0 {
-            text.push(',');
-        }
-        text.push_str(&serde_json::to_string(k).unwrap_or_default());
-        text.push(':');
-        text.push_str(&canonical(v));
-    }
-    text.push('}');
-    if text.len() > n {
-        return bytes;
-    }
-    let mut padded = text.into_bytes();
-    padded.resize(n, b' ');
-    bytes[8..8 + n].copy_from_slice(&padded);
-    bytes
 }
 
 /// Compact JSON with object keys sorted, whatever serde_json's map order.

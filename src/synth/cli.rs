@@ -28,6 +28,17 @@ pub struct Args {
     /// (the coarser scales keep the full rate), default 100.
     #[arg(long)]
     pub milestones: Option<String>,
+    /// Optimizer: adam (the reference's, with --lr and --milestones) or lbfgs (L-BFGS in the
+    /// box [0, 1] with a backtracking line search; every loss evaluation is one step, --lr
+    /// sizes its steepest-descent steps, no milestones). With --scales/--pyramid one name for
+    /// every scale or one per scale, comma-separated. Default adam (--scales/--pyramid: see
+    /// docs/synth.md, "Coarse to fine").
+    #[arg(long)]
+    pub optimizer: Option<String>,
+    /// (s, y) pairs L-BFGS keeps: each costs two vectors of 3 floats per texel (at 2048²,
+    /// 2.7M texels, 65 MB a pair).
+    #[arg(long, default_value_t = super::lbfgs::DEFAULT_MEMORY)]
+    pub lbfgs_history: usize,
     /// Seed of the texture's initialization.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -185,7 +196,31 @@ pub fn main(args: Args) -> Result<super::Outcome> {
     } else {
         None
     };
+    let scales = plan.as_ref().map_or(1, super::pyramid::Plan::len);
+    let optimizer = match &args.optimizer {
+        Some(o) => {
+            let v = o
+                .split(',')
+                .map(|x| match x.trim() {
+                    "adam" => Ok(super::Optimizer::Adam),
+                    "lbfgs" => Ok(super::Optimizer::Lbfgs),
+                    other => Err(Error::input("--optimizer", format!("unknown optimizer {other:?} (adam or lbfgs)"))),
+                })
+                .collect::<Result<Vec<_>>>()?;
+            if v.len() != 1 && v.len() != scales {
+                return Err(Error::input("--optimizer", format!("{} names for {scales} scales (give one, or one per scale)", v.len())));
+            }
+            v
+        }
+        None if multi => super::pyramid::PRESET_OPTIMIZER.to_vec(),
+        None => vec![super::Optimizer::Adam],
+    };
+    if args.lbfgs_history == 0 {
+        return Err(Error::input("--lbfgs-history", "must be at least 1"));
+    }
     let mut opts = Options::new(args.precompute, args.style, args.weights, args.out);
+    opts.optimizer = optimizer;
+    opts.lbfgs_memory = args.lbfgs_history;
     opts.steps = plan.as_ref().map_or(steps[0], super::pyramid::Plan::total);
     opts.plan = plan;
     opts.style_texel_size = args.style_texel_size;

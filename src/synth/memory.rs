@@ -7,8 +7,10 @@
 //! read ([`table_bytes`], about 430 B per texel at level 0: opening a file hashes every byte,
 //! then gives its pages back, [`Precompute::release_pages`], so only what is read again stays
 //! resident; in a coarse-to-fine run the coarser scales' sections too), the per-texel optimizer
-//! state (texels, gradient, two Adam moments), the written texture, and the network's packed
-//! weights.
+//! state (texels, gradient, two Adam moments; or with L-BFGS its history of `2·memory` vectors,
+//! the gradient at the iterate, the direction, the trial point and the judged step's two
+//! vectors: [`state_bytes`]; checkpoints are streamed from the state, no copy), the written
+//! texture, and the network's packed weights.
 //!
 //! Bounded by design: when that estimate exceeds the limit (`--max-memory`, else the memory
 //! available at the start), the engine is told to recompute more of its blocks in the
@@ -65,7 +67,30 @@ pub fn estimate(net: &Network, pre: &Precompute, recompute: &[bool], coarser: us
     Ok(parts(net, pre, engine.peak_bytes(), coarser))
 }
 
+/// The optimizer state of one scale for the estimate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OptimizerState {
+    Adam,
+    /// L-BFGS keeping this many (s, y) pairs.
+    Lbfgs(usize),
+}
+
+/// Bytes of the per-texel optimizer state at `texels` texels: the texels and the engine's
+/// gradient, and Adam's two moments, or L-BFGS's state ([`crate::synth::lbfgs::Lbfgs::bytes`]:
+/// at 2048² and 10 pairs, about 0.85 GB against Adam's 65 MB of moments).
+pub fn state_bytes(texels: usize, optimizer: OptimizerState) -> usize {
+    let v = texels * 3 * 4;
+    match optimizer {
+        OptimizerState::Adam => 4 * v,
+        OptimizerState::Lbfgs(m) => 2 * v + crate::synth::lbfgs::Lbfgs::bytes(texels * 3, m),
+    }
+}
+
 fn parts(net: &Network, pre: &Precompute, activations: usize, coarser: usize) -> Estimate {
+    parts_for(net, pre, activations, coarser, OptimizerState::Adam)
+}
+
+fn parts_for(net: &Network, pre: &Precompute, activations: usize, coarser: usize, optimizer: OptimizerState) -> Estimate {
     let tables = pre.tables();
     let n = tables.levels[0].count;
     let (w, h) = (tables.width as usize, tables.height as usize);
@@ -79,7 +104,7 @@ fn parts(net: &Network, pre: &Precompute, activations: usize, coarser: usize) ->
         .sum();
     // Texels, gradient, Adam m and v (f32 × 3 each); the dilated texture (f32 × 3) and its PNG;
     // the packed weights (forward and backward layouts) and, while packing, the loaded ones.
-    let state = n * 3 * 4 * 4;
+    let state = state_bytes(n, optimizer);
     let texture = w * h * 3 * 4 + w * h * 3;
     let tables_resident = table_bytes(&tables) + coarser;
     // Allocator slack (freed gather tiles kept in the threads' arenas, fragmentation) and the
@@ -95,18 +120,25 @@ fn parts(net: &Network, pre: &Precompute, activations: usize, coarser: usize) ->
 /// the scale that needs the most. Callers refuse the run when that estimate exceeds the limit
 /// ([`check`]).
 pub fn plan(net: &Network, pres: &[Precompute], limit: Option<usize>) -> Result<(Estimate, Vec<Vec<bool>>)> {
+    plan_for(net, pres, limit, &[OptimizerState::Adam])
+}
+
+/// [`plan`] with the optimizer state of each scale (`optimizers[i]`, the last entry for the
+/// scales past the list's end).
+pub fn plan_for(net: &Network, pres: &[Precompute], limit: Option<usize>, optimizers: &[OptimizerState]) -> Result<(Estimate, Vec<Vec<bool>>)> {
+    let opt_at = |i: usize| *optimizers.get(i).or(optimizers.last()).unwrap_or(&OptimizerState::Adam);
     let mut worst = Estimate::default();
     let mut plans = Vec::with_capacity(pres.len());
     let mut coarser = 0;
-    for pre in pres {
+    for (i, pre) in pres.iter().enumerate() {
         let tables = pre.tables();
         let mut engine = CpuEngine::new(net, Domain::Surface(tables.clone()))?;
-        let fixed = parts(net, pre, 0, coarser);
+        let fixed = parts_for(net, pre, 0, coarser, opt_at(i));
         if let Some(limit) = limit {
             // What the activations may take, their share of the slack included.
             engine.fit_peak(limit.saturating_sub(fixed.total()) / 103 * 100);
         }
-        let e = parts(net, pre, engine.peak_bytes(), coarser);
+        let e = parts_for(net, pre, engine.peak_bytes(), coarser, opt_at(i));
         if e.total() > worst.total() {
             worst = e;
         }
@@ -126,11 +158,23 @@ pub const DEFAULT_TARGET_BYTES: usize = 4000 * MB as usize;
 /// [`DEFAULT_TARGET_BYTES`] when no `--max-memory` is given), the plan within that target
 /// instead if one fits it.
 pub fn plan_default(net: &Network, pres: &[Precompute], limit: Option<usize>, soft_target: Option<usize>) -> Result<(Estimate, Vec<Vec<bool>>)> {
-    let (est, plans) = plan(net, pres, limit)?;
+    plan_default_for(net, pres, limit, soft_target, &[OptimizerState::Adam])
+}
+
+/// [`plan_default`] with the optimizer state of each scale ([`plan_for`]).
+pub fn plan_default_for(
+    net: &Network,
+    pres: &[Precompute],
+    limit: Option<usize>,
+    soft_target: Option<usize>,
+    optimizers: &[OptimizerState],
+) -> Result<(Estimate, Vec<Vec<bool>>)> {
+    let plan = |limit: Option<usize>| plan_for(net, pres, limit, optimizers);
+    let (est, plans) = plan(limit)?;
     if let Some(t) = soft_target {
         let target = limit.map_or(t, |l| l.min(t));
         if est.total() > target {
-            let (soft, soft_plans) = plan(net, pres, Some(target))?;
+            let (soft, soft_plans) = plan(Some(target))?;
             if soft.total() <= target {
                 return Ok((soft, soft_plans));
             }

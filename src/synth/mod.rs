@@ -2,6 +2,7 @@
 //! network's on the exemplar, and write the results.
 //!
 //! - [`adam`]: the optimizer and its learning-rate schedule.
+//! - [`lbfgs`]: L-BFGS in the box (`--optimizer lbfgs`), one evaluation per step.
 //! - [`image_io`]: the style image in, the texture (dilated PNG, EXR) out.
 //! - [`plot`]: the loss curve.
 //! - [`checkpoint`]: the state `--resume` continues from.
@@ -27,6 +28,7 @@ pub mod engine_choice;
 pub mod gpu_loop;
 pub mod gutter_fill;
 pub mod image_io;
+pub mod lbfgs;
 pub mod memory;
 pub mod plot;
 pub mod pyramid;
@@ -82,11 +84,41 @@ pub struct Options {
     pub content: Option<ContentOptions>,
     /// Which engine runs the surface network.
     pub engine: engine_choice::EngineChoice,
+    /// The optimizer of each scale (coarsest first); one entry: every scale.
+    pub optimizer: Vec<Optimizer>,
+    /// (s, y) pairs L-BFGS keeps (`--lbfgs-history`).
+    pub lbfgs_memory: usize,
     /// The GPU engine's device memory budget in MiB (default: the adapter's device-local memory).
     pub gpu_memory_mb: Option<f64>,
     /// The GPU engine on its plain f32 path only (`--gpu-paths plain`), not the faster paths
     /// the adapter's capabilities allow.
     pub gpu_plain: bool,
+}
+
+/// The optimizer of a scale.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Optimizer {
+    /// Adam with the learning-rate schedule (the reference's).
+    Adam,
+    /// L-BFGS in the box ([`lbfgs`]): every evaluation one step; `--lr` sizes its
+    /// steepest-descent steps, the milestones do not apply.
+    Lbfgs,
+}
+
+impl Optimizer {
+    pub fn name(self) -> &'static str {
+        match self {
+            Optimizer::Adam => "adam",
+            Optimizer::Lbfgs => "lbfgs",
+        }
+    }
+}
+
+impl Options {
+    /// The optimizer of scale `k`.
+    pub fn optimizer_at(&self, k: usize) -> Optimizer {
+        *self.optimizer.get(k).or(self.optimizer.last()).unwrap_or(&Optimizer::Adam)
+    }
 }
 
 /// Style transfer (`--content`): the content source and its term. The reference code's
@@ -123,6 +155,8 @@ impl Options {
             max_memory_mb: None,
             content: None,
             engine: engine_choice::EngineChoice::Auto,
+            optimizer: vec![Optimizer::Adam],
+            lbfgs_memory: lbfgs::DEFAULT_MEMORY,
             gpu_memory_mb: None,
             gpu_plain: false,
         }
@@ -276,6 +310,64 @@ pub fn optimize_with(
     Ok(())
 }
 
+/// The L-BFGS loop ([`lbfgs`]) on any engine and objective, up to global step `steps`: one
+/// evaluation per step; `lr` sizes the steepest-descent steps. `state.lbfgs` must be set.
+pub fn optimize_lbfgs(
+    engine: &mut dyn Engine,
+    objective: &Objective,
+    state: &mut Checkpoint,
+    steps: usize,
+    lr: f64,
+    mut each: impl FnMut(&Checkpoint) -> Result<()>,
+) -> Result<()> {
+    let mut grad = vec![0.0f32; state.texels.len()];
+    // The direction of the current line search, recomputed (the same bits) after a resume.
+    let mut dir: Option<Vec<f32>> = None;
+    while state.step < steps {
+        let lb = state.lbfgs.as_mut().ok_or_else(|| Error::Internal("L-BFGS loop without its state".into()))?;
+        let loss = if lb.needs_start() {
+            let loss = engine.loss_grad(&state.texels, objective, &mut grad)?;
+            if !loss.total.is_finite() {
+                return Err(Error::Internal(format!("loss became {} at step {}", loss.total, state.step)));
+            }
+            lb.start(loss.total, &grad);
+            loss
+        } else {
+            let d = dir.get_or_insert_with(|| lb.direction(&state.texels, lr));
+            let xt = lb.trial(&state.texels, d);
+            let loss = engine.loss_grad(&xt, objective, &mut grad)?;
+            // A non-finite trial loss is only a rejected trial; the iterate's loss is finite.
+            if lb.judge(&mut state.texels, xt, loss.total, &grad) == lbfgs::Outcome::Accepted || lb.trials == 0 {
+                dir = None;
+            }
+            loss
+        };
+        state.losses.push(loss.total);
+        if objective.content.is_some() {
+            state.loss_parts.push([loss.style, loss.content]);
+        }
+        state.step += 1;
+        each(state)?;
+    }
+    Ok(())
+}
+
+/// A fresh optimizer state for `state.texels` (a scale's start): Adam's zero moments, or an
+/// empty L-BFGS history (and no Adam moments).
+fn set_optimizer(state: &mut Checkpoint, o: Optimizer, lbfgs_memory: usize) {
+    let n = state.texels.len();
+    match o {
+        Optimizer::Adam => {
+            state.adam = Adam::new(n);
+            state.lbfgs = None;
+        }
+        Optimizer::Lbfgs => {
+            state.adam = Adam::new(0);
+            state.lbfgs = Some(lbfgs::Lbfgs::new(lbfgs_memory, n));
+        }
+    }
+}
+
 fn fingerprint(opts: &Options, pre: &Precompute, layers: &[String], content: Option<&[f32]>) -> Result<String> {
     // The cache's key framing; the file digests are the cache's file hash (raw 32 bytes).
     let mut k = crate::cache::KeyBuilder::unstaged();
@@ -303,6 +395,15 @@ fn fingerprint(opts: &Options, pre: &Precompute, layers: &[String], content: Opt
     }
     if let Some(x) = opts.style_texel_size {
         k.f64("style_texel_size", x);
+    }
+    // L-BFGS on any scale: the optimizer of every scale and the history size (an Adam run,
+    // single-scale or not, keeps its earlier print; a checkpoint of the other optimizer is
+    // refused).
+    let scales = opts.plan.as_ref().map_or(1, pyramid::Plan::len);
+    if (0..scales).any(|k| opts.optimizer_at(k) == Optimizer::Lbfgs) {
+        let names: Vec<&str> = (0..scales).map(|k| opts.optimizer_at(k).name()).collect();
+        k.str("optimizer", &names.join(","));
+        k.u64("lbfgs_memory", opts.lbfgs_memory as u64);
     }
     // Free border texels optimize another function: such a run never resumes a tied one.
     if opts.untied {
@@ -396,7 +497,14 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
     // Memory, before anything is computed or written: the largest scale's estimate, with the
     // engine recomputing as many blocks as the limit needs.
     let limit = memory::limit(opts.max_memory_mb);
-    let (est, recompute) = memory::plan_default(&net, &pres, limit.map(|l| l.0), opts.max_memory_mb.is_none().then_some(memory::DEFAULT_TARGET_BYTES))?;
+    let states: Vec<memory::OptimizerState> = (0..plan.len())
+        .map(|k| match opts.optimizer_at(k) {
+            Optimizer::Adam => memory::OptimizerState::Adam,
+            Optimizer::Lbfgs => memory::OptimizerState::Lbfgs(opts.lbfgs_memory),
+        })
+        .collect();
+    let (est, recompute) =
+        memory::plan_default_for(&net, &pres, limit.map(|l| l.0), opts.max_memory_mb.is_none().then_some(memory::DEFAULT_TARGET_BYTES), &states)?;
     memory::check(&opts.precompute, finest, &est, limit)?;
     // The engine: the device is chosen once, an engine is built per scale. Style transfer's
     // content term runs on the CPU engine only (`auto` keeps it there).
@@ -446,8 +554,14 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
         };
         let mut texels = texels;
         ties[0].apply(&mut texels);
-        Checkpoint::fresh(texels, print)
+        let mut c = Checkpoint::fresh(texels, print);
+        set_optimizer(&mut c, opts.optimizer_at(0), opts.lbfgs_memory);
+        c
     };
+    if state.lbfgs.is_some() != (opts.optimizer_at(state.scale) == Optimizer::Lbfgs) {
+        // The fingerprint names the optimizers, so only a hand-made file gets here.
+        return Err(Error::input(&ckpt_path, "checkpoint holds the state of another optimizer"));
+    }
     // After every input check: probing the device loads the Vulkan drivers, which may print
     // their own lines on stderr.
     let gpu_ctx = engine_choice::context(engine_pick, opts.gpu_memory_mb, progress)?.map(|c| if opts.gpu_plain { c.plain() } else { c });
@@ -497,7 +611,7 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
             let scale = if plan.len() > 1 { format!("{res}² ") } else { String::new() };
             progress.step(s.step as u64, &format!("{scale}loss {:.4e}", s.losses.last().copied().unwrap_or(f64::NAN)));
             if every > 0 && s.step % every == 0 && s.step < total {
-                atomic::write_bytes(&ckpt_path, &s.to_bytes()?)?;
+                s.write(&ckpt_path)?;
             }
             Ok(())
         };
@@ -510,7 +624,22 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
         // `--untied`, or tables without continued texels, the whole step stays on the device.
         let tie = &ties[k];
         let untied = opts.untied || tie.texel.is_empty();
+        let lbfgs_here = opts.optimizer_at(k) == Optimizer::Lbfgs;
+        let lr_lbfgs = opts.lr;
         match &mut engine {
+            // L-BFGS runs on the host whatever the engine (the engine only evaluates).
+            engine_choice::Built::Gpu(g) if lbfgs_here => {
+                let r = if untied {
+                    optimize_lbfgs(&mut *g, &objective, &mut state, plan.end(k), lr_lbfgs, each)
+                } else {
+                    optimize_lbfgs(&mut ties::Tied::new(&mut *g, tie), &objective, &mut state, plan.end(k), lr_lbfgs, each)
+                };
+                let mb = g.memory_bytes() as f64 / (1u64 << 20) as f64;
+                gpu_memory_mb = Some(gpu_memory_mb.map_or(mb, |m: f64| m.max(mb)));
+                r
+            }
+            engine_choice::Built::Cpu(c) if lbfgs_here && opts.untied => optimize_lbfgs(c, &objective, &mut state, plan.end(k), lr_lbfgs, each),
+            engine_choice::Built::Cpu(c) if lbfgs_here => optimize_lbfgs(&mut ties::Tied::new(c, tie), &objective, &mut state, plan.end(k), lr_lbfgs, each),
             engine_choice::Built::Gpu(g) => {
                 let r = if untied {
                     gpu_loop::optimize_with(g, objective.style, &mut state, plan.end(k), lr_at, every, each)
@@ -559,9 +688,9 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
             st.filled,
             st.unreached
         ));
-        state.adam = Adam::new(texels.len());
         state.texels = texels;
         state.scale = k + 1;
+        set_optimizer(&mut state, opts.optimizer_at(k + 1), opts.lbfgs_memory);
     }
     let loop_seconds = loop_start.elapsed().as_secs_f64();
     progress.finish();
@@ -616,7 +745,7 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
     let mesh = pre.mesh();
     let seam_ratio = crate::measure::seam::measure(&mesh, &mesh.topology().links, &crate::measure::seam::quantized(&img)).ratio;
     let glb = crate::mesh::export::write_glb(&opts.out.join("mesh.glb"), &mesh, Some(&png))?;
-    let checkpoint = atomic::write_bytes(&ckpt_path, &state.to_bytes()?)?;
+    let checkpoint = state.write(&ckpt_path)?;
     Ok(Outcome {
         texture,
         exr,

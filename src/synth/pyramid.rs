@@ -50,6 +50,9 @@ pub const PRESET_STEPS: [usize; 3] = [150, 80, 120];
 /// 1.11x the full rate's loss); at 512² one halving at 100 ends lower than both (docs/synth.md).
 pub const FINEST_MILESTONES: [usize; 1] = [100];
 
+/// The default `--optimizer` of a run of several scales (one entry: every scale).
+pub const PRESET_OPTIMIZER: [super::Optimizer; 1] = [super::Optimizer::Adam];
+
 /// The smallest resolution a scale may have.
 pub const MIN_RESOLUTION: u32 = 16;
 
