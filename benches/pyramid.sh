@@ -2,7 +2,8 @@
 # `make bench-pyramid`: coarse-to-fine synthesis against single-scale, measured in one run.
 #   quality/time: bunny at RES² (512), for each style (pebbles, starry_night): single-scale
 #                 SINGLE_STEPS (500) steps vs the `--pyramid` preset (RES/4, RES/2, RES; or
-#                 `--pyramid --steps PYRAMID_STEPS` when that is set): wall time and final loss at
+#                 `--pyramid --steps PYRAMID_STEPS` when that is set; `--optimizer
+#                 PYRAMID_OPTIMIZER` when that is set, e.g. adam): wall time and final loss at
 #                 RES² (the same loss: synth's final_loss is measured at the finest scale with the
 #                 same exemplar), as ratios; one render sheet of both textures per style
 #                 (`render --compare`, rows: single, pyramid) in OUT_DIR/compare_<style>/sheet.png.
@@ -28,6 +29,7 @@ bin=$1 weights=$2 cache=$3 outdir=$4
 res=${RES:-512}
 single=${SINGLE_STEPS:-500}
 pyr=${PYRAMID_STEPS:-}  # empty: the preset's own steps
+pyr_opt=${PYRAMID_OPTIMIZER:-}  # empty: the preset's own optimizers (e.g. adam: the stop-13 preset's)
 styles=${STYLES:-pebbles.jpg starry_night.jpg}
 speed_res=${SPEED_RES:-256 512 1024 2048}
 speed_steps=${SPEED_STEPS:-3}
@@ -86,13 +88,13 @@ part_quality() {
             # Side by side: both runs see the same load (at THREADS=1 each takes one core).
             synth "single_$name" "$t" "$assets/styles/$st" --weights "$weights" --steps "$single" --out "$outdir/single_$name" &
             a=$!
-            synth "pyramid_$name" "$t" "$assets/styles/$st" --weights "$weights" --pyramid ${pyr:+--steps "$pyr"} --out "$outdir/pyramid_$name" &
+            synth "pyramid_$name" "$t" "$assets/styles/$st" --weights "$weights" --pyramid ${pyr:+--steps "$pyr"} ${pyr_opt:+--optimizer "$pyr_opt"} --out "$outdir/pyramid_$name" &
             b=$!
             wait "$a"
             wait "$b"
         else
             synth "single_$name" "$t" "$assets/styles/$st" --weights "$weights" --steps "$single" --out "$outdir/single_$name"
-            synth "pyramid_$name" "$t" "$assets/styles/$st" --weights "$weights" --pyramid ${pyr:+--steps "$pyr"} --out "$outdir/pyramid_$name"
+            synth "pyramid_$name" "$t" "$assets/styles/$st" --weights "$weights" --pyramid ${pyr:+--steps "$pyr"} ${pyr_opt:+--optimizer "$pyr_opt"} --out "$outdir/pyramid_$name"
         fi
         "$bin/render" --compare "$outdir/single_$name" "$outdir/pyramid_$name" --views 4 --size 256 \
             --out "$outdir/compare_$name" > "$outdir/compare_$name.json" 2>/dev/null
@@ -108,7 +110,7 @@ part_speed() {
 part_big() {
     echo "bench-pyramid: pyramid preset at $big²" >&2
     tb=$(tables "$big")
-    synth "big" "$tb" "$assets/styles/pebbles.jpg" --weights "$weights" --pyramid --out "$outdir/big"
+    synth "big" "$tb" "$assets/styles/pebbles.jpg" --weights "$weights" --pyramid ${pyr_opt:+--optimizer "$pyr_opt"} --out "$outdir/big"
 }
 part_huge() {
     echo "bench-pyramid: $huge², $huge_steps steps" >&2

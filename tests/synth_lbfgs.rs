@@ -120,13 +120,17 @@ fn lbfgs_runs_are_thread_independent_resumable_and_fingerprinted() {
     let mixed = ["--optimizer", "adam,lbfgs", "--lbfgs-history", "3"];
     synth(&t64, &w, &m, "4,8", "1", &mixed);
     let adam = tmp.path().join("adam");
-    synth(&t64, &w, &adam, "4,8", "1", &[]);
+    synth(&t64, &w, &adam, "4,8", "1", &["--optimizer", "adam"]);
     assert_eq!(losses(&m)[..5], losses(&adam)[..5]);
     assert_ne!(losses(&m)[5..], losses(&adam)[5..]);
     let mr = tmp.path().join("mr");
     synth(&t64, &w, &mr, "4,1", "2", &mixed);
     synth(&t64, &w, &mr, "4,8", "1", &[&mixed[..], &["--resume"]].concat());
     same_files(&m, &mr);
+    // That is the default of a run of several scales (pyramid::default_optimizers).
+    let dflt = tmp.path().join("default");
+    synth(&t64, &w, &dflt, "4,8", "2", &["--lbfgs-history", "3"]);
+    same_files(&m, &dflt);
 
     // A checkpoint of the other optimizer, or of another history size, is another run.
     let out = |d: &Path| ["--scales", "32,64", "--steps", "4,9", "--resume", "--quiet", "--out"].map(String::from).into_iter().chain([d.to_str().unwrap().to_string()]).collect::<Vec<_>>();

@@ -248,27 +248,29 @@ fn finest_scale_milestones_are_resumable_across_a_grown_last_scale() {
     // coarse scale and the finest scale's first two losses (steps 0 and 1 both run at the full
     // rate; a row is the loss the step started from), then different losses.
     let full = tmp.path().join("full");
-    synth(&t64, &w, &full, "3,5", "1", &["--milestones", ""]);
+    synth(&t64, &w, &full, "3,5", "1", &["--milestones", "", "--optimizer", "adam"]);
     let a = tmp.path().join("a");
-    synth(&t64, &w, &a, "3,5", "1", &["--milestones", "1,3"]);
+    synth(&t64, &w, &a, "3,5", "1", &["--milestones", "1,3", "--optimizer", "adam"]);
     let (rf, ra) = (rows(&full), rows(&a));
     assert_eq!(rf[..5], ra[..5]);
     assert_ne!(rf[5..], ra[5..]);
 
-    // The default in a multi-scale run is pyramid::FINEST_MILESTONES (100): at these few
-    // steps no milestone is reached, so it gives the full-rate run's bytes.
+    // The default milestones in a multi-scale run are pyramid::FINEST_MILESTONES (100): at
+    // these few steps no milestone is reached, so Adam at the finest scale gives the
+    // full-rate run's bytes. (The milestones are Adam's: the default finest scale runs L-BFGS,
+    // tests/synth_lbfgs.rs.)
     let d = tmp.path().join("d");
-    synth(&t64, &w, &d, "3,5", "1", &[]);
+    synth(&t64, &w, &d, "3,5", "1", &["--optimizer", "adam"]);
     assert_eq!(rows(&d), rf);
 
     // Stopped two steps into the finest scale (past its first milestone), then resumed with
     // the last scale grown from 2 to 5 steps (across its second milestone): the same bytes.
     let c = tmp.path().join("c");
-    synth(&t64, &w, &c, "3,2", "2", &["--milestones", "1,3"]);
-    let (jc, _) = synth(&t64, &w, &c, "3,5", "2", &["--milestones", "1,3", "--resume"]);
+    synth(&t64, &w, &c, "3,2", "2", &["--milestones", "1,3", "--optimizer", "adam"]);
+    let (jc, _) = synth(&t64, &w, &c, "3,5", "2", &["--milestones", "1,3", "--optimizer", "adam", "--resume"]);
     assert_eq!(jc["steps_run"], 3);
     same_files(&a, &c);
 
     // Other milestones are another run: refused, with one line and exit status 2.
-    refused(&t64, &w, &["--scales", "32,64", "--steps", "3,6", "--milestones", "2,3", "--resume", "--quiet", "--out", c.to_str().unwrap()]);
+    refused(&t64, &w, &["--scales", "32,64", "--steps", "3,6", "--milestones", "2,3", "--optimizer", "adam", "--resume", "--quiet", "--out", c.to_str().unwrap()]);
 }

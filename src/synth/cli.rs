@@ -20,19 +20,21 @@ pub struct Args {
     /// count per scale, comma-separated. Default 500 (--pyramid: 150,80,120).
     #[arg(long)]
     pub steps: Option<String>,
-    /// Adam's learning rate (halved after each of --milestones).
+    /// Adam's learning rate (halved after each of --milestones); L-BFGS: the largest texel
+    /// change of its steepest-descent steps.
     #[arg(long, default_value_t = 0.1)]
     pub lr: f64,
     /// Steps after which the learning rate halves, comma-separated (empty: never). Default
     /// 200,400; with --scales/--pyramid the milestones count in the finest scale's own steps
-    /// (the coarser scales keep the full rate), default 100.
+    /// (the coarser scales keep the full rate), default 100. Adam only (a finest scale on
+    /// L-BFGS, the multi-scale default, has no rate to decay).
     #[arg(long)]
     pub milestones: Option<String>,
     /// Optimizer: adam (the reference's, with --lr and --milestones) or lbfgs (L-BFGS in the
     /// box [0, 1] with a backtracking line search; every loss evaluation is one step, --lr
     /// sizes its steepest-descent steps, no milestones). With --scales/--pyramid one name for
-    /// every scale or one per scale, comma-separated. Default adam (--scales/--pyramid: see
-    /// docs/synth.md, "Coarse to fine").
+    /// every scale or one per scale, comma-separated. Default adam; with --scales/--pyramid
+    /// adam at the coarser scales and lbfgs at the finest (e.g. adam,adam,lbfgs).
     #[arg(long)]
     pub optimizer: Option<String>,
     /// (s, y) pairs L-BFGS keeps: each costs two vectors of 3 floats per texel (at 2048²,
@@ -60,8 +62,8 @@ pub struct Args {
     /// the cache (computed when missing). Needs one --steps count per scale.
     #[arg(long, conflicts_with = "pyramid")]
     pub scales: Option<String>,
-    /// Coarse-to-fine preset: --scales R/4,R/2,R --steps 150,80,120 (R: the precompute's
-    /// resolution).
+    /// Coarse-to-fine preset: --scales R/4,R/2,R --steps 150,80,120 --optimizer
+    /// adam,adam,lbfgs (R: the precompute's resolution).
     #[arg(long)]
     pub pyramid: bool,
     /// Cache directory for the coarser tables of --scales/--pyramid (default: the cache the
@@ -212,7 +214,7 @@ pub fn main(args: Args) -> Result<super::Outcome> {
             }
             v
         }
-        None if multi => super::pyramid::PRESET_OPTIMIZER.to_vec(),
+        None if multi => super::pyramid::default_optimizers(scales),
         None => vec![super::Optimizer::Adam],
     };
     if args.lbfgs_history == 0 {

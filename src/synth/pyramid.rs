@@ -4,6 +4,12 @@
 //! A plan is a list of (resolution, steps), coarsest first, the last being the precompute's own
 //! resolution. Steps are counted globally (the checkpoint's `step`, the rows of `loss.csv`).
 //!
+//! Optimizers ([`default_optimizers`]): by default Adam at the coarser scales and L-BFGS
+//! (`super::lbfgs`) at the finest; `--optimizer` sets them (one for all, or one per scale).
+//! Every scale starts its optimizer afresh. With L-BFGS at the finest scale the preset ends
+//! below the 500-step single-scale loss at 512² in about a fifth of its CPU seconds
+//! (docs/synth.md); the rate rule below is Adam's.
+//!
 //! Learning-rate rule. A single-scale run keeps the reference schedule unchanged (`--lr`,
 //! halved after each of `--milestones`, default 200,400). In a run of several scales every
 //! scale restarts Adam (fresh moments: the texels it starts from are new variables) at the full
@@ -50,8 +56,15 @@ pub const PRESET_STEPS: [usize; 3] = [150, 80, 120];
 /// 1.11x the full rate's loss); at 512² one halving at 100 ends lower than both (docs/synth.md).
 pub const FINEST_MILESTONES: [usize; 1] = [100];
 
-/// The default `--optimizer` of a run of several scales (one entry: every scale).
-pub const PRESET_OPTIMIZER: [super::Optimizer; 1] = [super::Optimizer::Adam];
+/// The default `--optimizer` of a run of several scales: Adam at the coarser scales (with the
+/// full rate, as before), L-BFGS at the finest. At 512² (bunny, 150,80,120 steps) L-BFGS at
+/// the finest scale ends far below Adam there (finest step 100: pebbles 1.854e6 against Adam's
+/// 2.199e6, starry_night 2.372e6 against 3.520e6), and L-BFGS at every scale ended a little
+/// higher than Adam at the coarser ones (pebbles 1.869e6 at finest step 100; the coarse scales
+/// only form the large structures). docs/synth.md, "Coarse to fine".
+pub fn default_optimizers(scales: usize) -> Vec<super::Optimizer> {
+    (0..scales).map(|k| if k + 1 == scales { super::Optimizer::Lbfgs } else { super::Optimizer::Adam }).collect()
+}
 
 /// The smallest resolution a scale may have.
 pub const MIN_RESOLUTION: u32 = 16;
