@@ -132,6 +132,14 @@ fn lbfgs_runs_are_thread_independent_resumable_and_fingerprinted() {
     synth(&t64, &w, &dflt, "4,8", "2", &["--lbfgs-history", "3"]);
     same_files(&m, &dflt);
 
+    // The up-front memory estimate counts the history: ten more pairs are twenty more vectors
+    // of 3 f32 per texel of the finest scale (the largest).
+    let big = tmp.path().join("big");
+    let jbig = synth(&t64, &w, &big, "4,1", "1", &["--optimizer", "lbfgs", "--lbfgs-history", "13", "--lr", "4"]);
+    let texels = surftex::precompute::Precompute::open(&t64).unwrap().tables().levels[0].count;
+    let grown = (jbig["memory_estimate_mb"].as_f64().unwrap() - ja["memory_estimate_mb"].as_f64().unwrap()) * 1048576.0;
+    assert!((grown - (20 * texels * 3 * 4) as f64).abs() < 1.0, "{grown} bytes for 10 more pairs of {texels} texels");
+
     // A checkpoint of the other optimizer, or of another history size, is another run.
     let out = |d: &Path| ["--scales", "32,64", "--steps", "4,9", "--resume", "--quiet", "--out"].map(String::from).into_iter().chain([d.to_str().unwrap().to_string()]).collect::<Vec<_>>();
     let args = |d: &Path, extra: &[&str]| out(d).into_iter().chain(extra.iter().map(|s| s.to_string())).collect::<Vec<String>>();
