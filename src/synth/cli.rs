@@ -17,7 +17,7 @@ pub struct Args {
     #[arg(long, default_value = "cache/weights/vgg16-imagenet.safetensors")]
     pub weights: PathBuf,
     /// Optimization steps (in total, counting those of a resumed checkpoint); with --scales one
-    /// count per scale, comma-separated. Default 500 (--pyramid: 150,80,120).
+    /// count per scale, comma-separated. Default 500 (--pyramid: 150,40,130).
     #[arg(long)]
     pub steps: Option<String>,
     /// Adam's learning rate (halved after each of --milestones); L-BFGS: the largest texel
@@ -62,7 +62,7 @@ pub struct Args {
     /// the cache (computed when missing). Needs one --steps count per scale.
     #[arg(long, conflicts_with = "pyramid")]
     pub scales: Option<String>,
-    /// Coarse-to-fine preset: --scales R/4,R/2,R --steps 150,80,120 --optimizer
+    /// Coarse-to-fine preset: --scales R/4,R/2,R --steps 150,40,130 --optimizer
     /// adam,adam,lbfgs (R: the precompute's resolution).
     #[arg(long)]
     pub pyramid: bool,

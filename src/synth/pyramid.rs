@@ -7,15 +7,16 @@
 //! Optimizers ([`default_optimizers`]): by default Adam at the coarser scales and L-BFGS
 //! (`super::lbfgs`) at the finest; `--optimizer` sets them (one for all, or one per scale).
 //! Every scale starts its optimizer afresh. With L-BFGS at the finest scale the preset ends
-//! below the 500-step single-scale loss at 512² in about a fifth of its CPU seconds
-//! (docs/synth.md); the rate rule below is Adam's.
+//! below the 500-step single-scale loss at 512² (bunny: pebbles 0.956x, starry_night 0.686x)
+//! in 0.21x of the stop-13 baseline's CPU seconds, about 0.30x of a baseline re-timed beside
+//! it (docs/synth.md); the rate rule below is Adam's.
 //!
 //! Learning-rate rule. A single-scale run keeps the reference schedule unchanged (`--lr`,
 //! halved after each of `--milestones`, default 200,400). In a run of several scales every
 //! scale restarts Adam (fresh moments: the texels it starts from are new variables) at the full
 //! `--lr`; the coarser scales keep it to their end, and the finest scale halves it after each of
 //! `--milestones` counted in its own steps (default [`FINEST_MILESTONES`], 100: for the
-//! preset's 120 finest steps, one halving at 5/6 of them). The milestones are step counts,
+//! 120 finest steps of stop 13's preset, one halving at 5/6 of them). The milestones are step counts,
 //! never fractions of the finest scale's step count, so a run whose last scale is extended on `--resume` follows the same rates as an
 //! uninterrupted one; the milestones are in the checkpoint's fingerprint.
 //!
@@ -39,12 +40,14 @@ use std::path::{Path, PathBuf};
 
 /// The `--pyramid` preset: quarter, half and full resolution with these steps. Per texel a
 /// step costs about the same at every resolution, and the coarser scales hold about 7 % and
-/// 26 % of the finest scale's texels (the bunny, 256² and 512²): 150·0.07 + 80·0.26 + 120 ≈ 151
+/// 26 % of the finest scale's texels (the bunny, 256² and 512²): 150·0.07 + 40·0.26 + 130 ≈ 151
 /// finest-scale steps, under a third of the 500 single-scale ones with room for the per-scale
 /// set-up. The coarsest scale flattens out after ~100 steps (its loss falls 1.3x from step 50
 /// to 150), so steps there buy little; the finest scale's loss is still falling at its end, so
-/// the budget goes there.
-pub const PRESET_STEPS: [usize; 3] = [150, 80, 120];
+/// the budget goes there. With L-BFGS at the finest scale, 40 steps at the middle one instead
+/// of 80 and 130 finest instead of 120 end lower in less time (512², pebbles 1.7619e6 in 391.7
+/// CPU s against 1.7632e6 in 418.4; starry_night 2.0807e6 in 398.0 against 2.1019e6 in 420.8).
+pub const PRESET_STEPS: [usize; 3] = [150, 40, 130];
 
 /// The default `--milestones` of a run of several scales: the finest scale's rate halves after
 /// these of its own steps (the coarser scales keep the full rate). Absolute step counts, not
@@ -57,7 +60,7 @@ pub const PRESET_STEPS: [usize; 3] = [150, 80, 120];
 pub const FINEST_MILESTONES: [usize; 1] = [100];
 
 /// The default `--optimizer` of a run of several scales: Adam at the coarser scales (with the
-/// full rate, as before), L-BFGS at the finest. At 512² (bunny, 150,80,120 steps) L-BFGS at
+/// full rate, as before), L-BFGS at the finest. At 512² (bunny, 150,80,120 steps, the preset's before) L-BFGS at
 /// the finest scale ends far below Adam there (finest step 100: pebbles 1.854e6 against Adam's
 /// 2.199e6, starry_night 2.372e6 against 3.520e6), and L-BFGS at every scale ended a little
 /// higher than Adam at the coarser ones (pebbles 1.869e6 at finest step 100; the coarse scales
@@ -284,11 +287,11 @@ mod tests {
         // A milestone at 0: the finest scale restarts at half the rate.
         assert_eq!((p.lr(0.1, &[0], 749), p.lr(0.1, &[0], 750)), (0.1, 0.05));
         // The preset with its default milestone: full rate but for the finest scale's last
-        // 20 steps (0.05 from its step 100).
+        // 30 steps (0.05 from its step 100).
         let q = Plan::preset(512, None);
         let rates: Vec<f64> = (0..q.total()).map(|s| q.lr(0.1, &FINEST_MILESTONES, s)).collect();
-        assert!(rates[..230 + 100].iter().all(|&r| r == 0.1));
-        assert!(rates[230 + 100..].iter().all(|&r| r == 0.05));
+        assert!(rates[..190 + 100].iter().all(|&r| r == 0.1));
+        assert!(rates[190 + 100..].iter().all(|&r| r == 0.05));
         // One scale: the reference schedule, untouched.
         let s = Plan::single(256, 500);
         assert_eq!((s.lr(0.1, &ms, 199), s.lr(0.1, &ms, 200), s.lr(0.1, &ms, 450)), (0.1, 0.05, 0.025));
