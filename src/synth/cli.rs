@@ -17,17 +17,30 @@ pub struct Args {
     #[arg(long, default_value = "cache/weights/vgg16-imagenet.safetensors")]
     pub weights: PathBuf,
     /// Optimization steps (in total, counting those of a resumed checkpoint); with --scales one
-    /// count per scale, comma-separated. Default 500 (--pyramid: 150,80,120).
+    /// count per scale, comma-separated. Default 500 (--pyramid: 150,40,130).
     #[arg(long)]
     pub steps: Option<String>,
-    /// Adam's learning rate (halved after each of --milestones).
+    /// Adam's learning rate (halved after each of --milestones); L-BFGS: the largest texel
+    /// change of its steepest-descent steps.
     #[arg(long, default_value_t = 0.1)]
     pub lr: f64,
     /// Steps after which the learning rate halves, comma-separated (empty: never). Default
     /// 200,400; with --scales/--pyramid the milestones count in the finest scale's own steps
-    /// (the coarser scales keep the full rate), default 100.
+    /// (the coarser scales keep the full rate), default 100. Adam only (a finest scale on
+    /// L-BFGS, the multi-scale default, has no rate to decay).
     #[arg(long)]
     pub milestones: Option<String>,
+    /// Optimizer: adam (the reference's, with --lr and --milestones) or lbfgs (L-BFGS in the
+    /// box [0, 1] with a backtracking line search; every loss evaluation is one step, --lr
+    /// sizes its steepest-descent steps, no milestones). With --scales/--pyramid one name for
+    /// every scale or one per scale, comma-separated. Default adam; with --scales/--pyramid
+    /// adam at the coarser scales and lbfgs at the finest (e.g. adam,adam,lbfgs).
+    #[arg(long)]
+    pub optimizer: Option<String>,
+    /// (s, y) pairs L-BFGS keeps: each costs two vectors of 3 floats per texel (at 2048²,
+    /// 2.7M texels, 65 MB a pair).
+    #[arg(long, default_value_t = super::lbfgs::DEFAULT_MEMORY)]
+    pub lbfgs_history: usize,
     /// Seed of the texture's initialization.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -49,8 +62,8 @@ pub struct Args {
     /// the cache (computed when missing). Needs one --steps count per scale.
     #[arg(long, conflicts_with = "pyramid")]
     pub scales: Option<String>,
-    /// Coarse-to-fine preset: --scales R/4,R/2,R --steps 150,80,120 (R: the precompute's
-    /// resolution).
+    /// Coarse-to-fine preset: --scales R/4,R/2,R --steps 150,40,130 --optimizer
+    /// adam,adam,lbfgs (R: the precompute's resolution).
     #[arg(long)]
     pub pyramid: bool,
     /// Cache directory for the coarser tables of --scales/--pyramid (default: the cache the
@@ -185,7 +198,31 @@ pub fn main(args: Args) -> Result<super::Outcome> {
     } else {
         None
     };
+    let scales = plan.as_ref().map_or(1, super::pyramid::Plan::len);
+    let optimizer = match &args.optimizer {
+        Some(o) => {
+            let v = o
+                .split(',')
+                .map(|x| match x.trim() {
+                    "adam" => Ok(super::Optimizer::Adam),
+                    "lbfgs" => Ok(super::Optimizer::Lbfgs),
+                    other => Err(Error::input("--optimizer", format!("unknown optimizer {other:?} (adam or lbfgs)"))),
+                })
+                .collect::<Result<Vec<_>>>()?;
+            if v.len() != 1 && v.len() != scales {
+                return Err(Error::input("--optimizer", format!("{} names for {scales} scales (give one, or one per scale)", v.len())));
+            }
+            v
+        }
+        None if multi => super::pyramid::default_optimizers(scales),
+        None => vec![super::Optimizer::Adam],
+    };
+    if args.lbfgs_history == 0 {
+        return Err(Error::input("--lbfgs-history", "must be at least 1"));
+    }
     let mut opts = Options::new(args.precompute, args.style, args.weights, args.out);
+    opts.optimizer = optimizer;
+    opts.lbfgs_memory = args.lbfgs_history;
     opts.steps = plan.as_ref().map_or(steps[0], super::pyramid::Plan::total);
     opts.plan = plan;
     opts.style_texel_size = args.style_texel_size;
