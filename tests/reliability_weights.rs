@@ -84,7 +84,7 @@ fn a_header_length_starting_with_0x80_is_still_safetensors() {
 #[test]
 fn checkpoints_are_byte_identical_between_identical_runs() {
     use surftex::synth::{adam::Adam, checkpoint::Checkpoint};
-    let make = || Checkpoint { step: 2, texels: vec![0.5; 30], adam: Adam::new(30), losses: vec![1.0, 2.0], loss_parts: vec![[0.75, 0.25], [1.5, 0.5]], fingerprint: "f".repeat(64), scale: 1 };
+    let make = || Checkpoint { step: 2, texels: vec![0.5; 30], adam: Adam::new(30), losses: vec![1.0, 2.0], loss_parts: vec![[0.75, 0.25], [1.5, 0.5]], fingerprint: "f".repeat(64), scale: 1, lbfgs: None };
     let first = make().to_bytes().unwrap();
     // Every call builds a new HashMap with its own random order: all must give the same bytes.
     for _ in 0..32 {
