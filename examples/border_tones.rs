@@ -42,14 +42,7 @@ fn row(d: &std::path::Path) -> Result<String, Box<dyn std::error::Error>> {
     }
     let cont = surftex::synth::ties::continued(&pre)?;
     let (off, nb) = (pre.get::<u32>("level0_graph_offsets")?, pre.get::<u32>("level0_graph_neighbours")?);
-    let colours: Vec<f32> = t
-        .texel_pixel
-        .iter()
-        .flat_map(|p| {
-            let i = (p[1] as usize * img.width + p[0] as usize) * 3;
-            [img.data[i], img.data[i + 1], img.data[i + 2]]
-        })
-        .collect();
+    let colours = dots::texel_colours(t.texel_pixel, &img).ok_or("a texel lies outside the texture")?;
     let seg = dots::segment(off, nb, &colours);
     let n = cont.len();
     // Graph hops from the nearest continued border texel, up to 6.

@@ -7,8 +7,8 @@ mod synth_util;
 
 use glam::{DVec2, DVec3};
 use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
+use std::process::Command;
 use surftex::mesh::Mesh;
 use surftex::precompute::{self, Params, Precompute, TangentRule};
 use surftex::synth::checkpoint::Checkpoint;
@@ -129,23 +129,6 @@ fn transfer_never_mixes_two_charts() {
 }
 
 // ---- the binary -------------------------------------------------------------------------
-
-fn run(bin: &str, args: &[&str]) -> (Value, String) {
-    let o: Output = Command::new(bin).args(args).output().unwrap();
-    let err = String::from_utf8_lossy(&o.stderr).into_owned();
-    assert!(o.status.success(), "{bin} {args:?} failed: {err}");
-    (serde_json::from_slice(&o.stdout).unwrap(), err)
-}
-
-/// The teapot unwrapped and precomputed at 64² into `cache` with the binaries; its tables path.
-fn cached_tables(cache: &Path) -> PathBuf {
-    let c = cache.to_str().unwrap();
-    let mesh = asset("meshes/teapot.obj");
-    let (u, _) = run(env!("CARGO_BIN_EXE_unwrap"), &[mesh.to_str().unwrap(), "--resolution", "64", "--cache-dir", c]);
-    let obj = u["obj"].as_str().unwrap().to_string();
-    let (p, _) = run(env!("CARGO_BIN_EXE_precompute"), &[&obj, "--resolution", "64", "--levels", "6", "--cache-dir", c]);
-    PathBuf::from(p["path"].as_str().unwrap())
-}
 
 fn synth(tables: &Path, w: &Path, out: &Path, steps: &str, threads: &str, extra: &[&str]) -> (Value, String) {
     let style = asset("styles/pebbles.jpg");

@@ -547,6 +547,23 @@ pub fn near_boundary(mesh: &crate::mesh::Mesh, texel_face: &[u32], positions: &[
         .collect()
 }
 
+/// Each texel's colour (RGB) read at its own pixel of `img` (row 0 at the top, as the tables'
+/// `texel_pixel`); `None` when a texel lies outside the image.
+pub fn texel_colours(texel_pixel: &[[u32; 2]], img: &crate::synth::image_io::Rgb) -> Option<Vec<f32>> {
+    if texel_pixel.iter().any(|p| p[0] as usize >= img.width || p[1] as usize >= img.height) {
+        return None;
+    }
+    Some(
+        texel_pixel
+            .iter()
+            .flat_map(|p| {
+                let i = (p[1] as usize * img.width + p[0] as usize) * 3;
+                [img.data[i], img.data[i + 1], img.data[i + 2]]
+            })
+            .collect(),
+    )
+}
+
 impl OnTexels {
     fn read(pre: &crate::precompute::Precompute, img: &crate::synth::image_io::Rgb) -> crate::error::Result<OnTexels> {
         use crate::error::Error;
@@ -557,17 +574,7 @@ impl OnTexels {
         let positions: Vec<DVec3> = pre.get::<f64>("texel_position")?.chunks_exact(3).map(|c| DVec3::new(c[0], c[1], c[2])).collect();
         let (off, nb) = (pre.get::<u32>("level0_graph_offsets")?, pre.get::<u32>("level0_graph_neighbours")?);
         let s = pre.get::<f64>("texel_size")?.first().copied().unwrap_or(1.0);
-        let colours: Vec<f32> = t
-            .texel_pixel
-            .iter()
-            .flat_map(|p| {
-                let i = (p[1] as usize * img.width + p[0] as usize) * 3;
-                [img.data[i], img.data[i + 1], img.data[i + 2]]
-            })
-            .collect();
-        if t.texel_pixel.iter().any(|p| p[0] >= t.width || p[1] >= t.height) {
-            return Err(Error::input(pre.path(), "a texel lies outside the image"));
-        }
+        let colours = texel_colours(t.texel_pixel, img).ok_or_else(|| Error::input(pre.path(), "a texel lies outside the image"))?;
         if positions.len() != t.texel_pixel.len() || off.len() != positions.len() + 1 || nb.iter().any(|&j| j as usize >= positions.len()) {
             return Err(Error::input(pre.path(), "texel sections are inconsistent"));
         }

@@ -36,7 +36,7 @@ pub mod transfer;
 pub mod ties;
 
 use crate::atomic;
-use crate::engine::{Content, CpuEngine, Domain, Engine, Gram, LayerSet, Network, Objective};
+use crate::engine::{Content, CpuEngine, Domain, Engine, Gram, LayerSet, Loss, Network, Objective};
 use crate::error::{Error, Result};
 use crate::precompute::Precompute;
 use crate::weights::Vgg;
@@ -300,14 +300,20 @@ pub fn optimize_with(
         }
         let lr_now = lr_at(state.step);
         state.adam.step(&mut state.texels, &grad, lr_now, 0.0, 1.0);
-        state.losses.push(loss.total);
-        if objective.content.is_some() {
-            state.loss_parts.push([loss.style, loss.content]);
-        }
-        state.step += 1;
-        each(state)?;
+        record(state, objective, &loss, &mut each)?;
     }
     Ok(())
+}
+
+/// The end of every step, whichever the optimizer: the loss row (and its parts for a style
+/// transfer), the step count, then the caller's `each` (progress, checkpoints).
+fn record(state: &mut Checkpoint, objective: &Objective, loss: &Loss, each: &mut impl FnMut(&Checkpoint) -> Result<()>) -> Result<()> {
+    state.losses.push(loss.total);
+    if objective.content.is_some() {
+        state.loss_parts.push([loss.style, loss.content]);
+    }
+    state.step += 1;
+    each(state)
 }
 
 /// The L-BFGS loop ([`lbfgs`]) on any engine and objective, up to global step `steps`: one
@@ -342,12 +348,7 @@ pub fn optimize_lbfgs(
             }
             loss
         };
-        state.losses.push(loss.total);
-        if objective.content.is_some() {
-            state.loss_parts.push([loss.style, loss.content]);
-        }
-        state.step += 1;
-        each(state)?;
+        record(state, objective, &loss, &mut each)?;
     }
     Ok(())
 }

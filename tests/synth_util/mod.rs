@@ -34,3 +34,22 @@ pub fn write_tables(mesh: &Mesh, res: u32, dir: &Path) -> PathBuf {
 pub fn teapot() -> Mesh {
     surftex::mesh::load(&asset("meshes/teapot.obj")).unwrap()
 }
+
+/// Run one of the crate's binaries, which must succeed: its stdout's JSON line and its stderr.
+pub fn run(bin: &str, args: &[&str]) -> (serde_json::Value, String) {
+    let o = std::process::Command::new(bin).args(args).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "{bin} {args:?} failed: {err}");
+    (serde_json::from_slice(&o.stdout).unwrap(), err)
+}
+
+/// The teapot unwrapped and precomputed at 64² into `cache` with the binaries (as a user
+/// would, so the tables' key is precompute's own); its tables path.
+pub fn cached_tables(cache: &Path) -> PathBuf {
+    let c = cache.to_str().unwrap();
+    let mesh = asset("meshes/teapot.obj");
+    let (u, _) = run(env!("CARGO_BIN_EXE_unwrap"), &[mesh.to_str().unwrap(), "--resolution", "64", "--cache-dir", c]);
+    let obj = u["obj"].as_str().unwrap().to_string();
+    let (p, _) = run(env!("CARGO_BIN_EXE_precompute"), &[&obj, "--resolution", "64", "--levels", "6", "--cache-dir", c]);
+    PathBuf::from(p["path"].as_str().unwrap())
+}
