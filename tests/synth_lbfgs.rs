@@ -8,7 +8,6 @@ mod synth_util;
 
 use serde_json::Value;
 use std::path::Path;
-use std::process::Command;
 use surftex::synth::checkpoint::Checkpoint;
 use surftex::synth::lbfgs::{dot, Lbfgs, Outcome};
 use synth_util::*;
@@ -24,14 +23,9 @@ fn synth(tables: &Path, w: &Path, out: &Path, steps: &str, threads: &str, extra:
     run(env!("CARGO_BIN_EXE_synth"), &a).0
 }
 
-fn refused(tables: &Path, w: &Path, extra: &[&str]) -> String {
-    let o = Command::new(env!("CARGO_BIN_EXE_synth"))
-        .args([tables.to_str().unwrap(), asset("styles/pebbles.jpg").to_str().unwrap(), "--weights", w.to_str().unwrap()])
-        .args(extra)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr).into_owned();
-    assert_eq!(o.status.code(), Some(2), "{err}");
+/// [`refused`], and the refusal is one line (synth's own checks, not clap's usage errors).
+fn refused_in_one_line(tables: &Path, w: &Path, extra: &[&str]) -> String {
+    let err = refused(tables, w, extra);
     assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
     err
 }
@@ -126,7 +120,7 @@ fn lbfgs_runs_are_thread_independent_resumable_and_fingerprinted() {
     // A checkpoint of the other optimizer, or of another history size, is another run.
     let out = |d: &Path| ["--scales", "32,64", "--steps", "4,9", "--resume", "--quiet", "--out"].map(String::from).into_iter().chain([d.to_str().unwrap().to_string()]).collect::<Vec<_>>();
     let args = |d: &Path, extra: &[&str]| out(d).into_iter().chain(extra.iter().map(|s| s.to_string())).collect::<Vec<String>>();
-    let call = |v: Vec<String>| refused(&t64, &w, &v.iter().map(String::as_str).collect::<Vec<_>>());
+    let call = |v: Vec<String>| refused_in_one_line(&t64, &w, &v.iter().map(String::as_str).collect::<Vec<_>>());
     let err = call(args(&a, &["--optimizer", "adam", "--lr", "4"]));
     assert!(err.contains("checkpoint is from another run"), "{err}");
     call(args(&a, &["--optimizer", "lbfgs", "--lbfgs-history", "4", "--lr", "4"]));

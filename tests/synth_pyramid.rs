@@ -8,7 +8,6 @@ mod synth_util;
 use glam::{DVec2, DVec3};
 use serde_json::Value;
 use std::path::Path;
-use std::process::Command;
 use surftex::mesh::Mesh;
 use surftex::precompute::{self, Params, Precompute, TangentRule};
 use surftex::synth::checkpoint::Checkpoint;
@@ -138,17 +137,6 @@ fn synth(tables: &Path, w: &Path, out: &Path, steps: &str, threads: &str, extra:
     ];
     a.extend_from_slice(extra);
     run(env!("CARGO_BIN_EXE_synth"), &a)
-}
-
-/// Run synth on `tables` and pebbles with `extra`: it must refuse, exit status 2; its stderr.
-fn refused(tables: &Path, w: &Path, extra: &[&str]) -> String {
-    let o = Command::new(env!("CARGO_BIN_EXE_synth"))
-        .args([tables.to_str().unwrap(), asset("styles/pebbles.jpg").to_str().unwrap(), "--weights", w.to_str().unwrap()])
-        .args(extra)
-        .output()
-        .unwrap();
-    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
-    String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
 fn same_files(a: &Path, b: &Path) {

@@ -625,34 +625,26 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
         // `--untied`, or tables without continued texels, the whole step stays on the device.
         let tie = &ties[k];
         let untied = opts.untied || tie.texel.is_empty();
-        let lbfgs_here = opts.optimizer_at(k) == Optimizer::Lbfgs;
-        let lr_lbfgs = opts.lr;
+        // The scale's optimizer on the host (L-BFGS always; Adam wherever the GPU's on-device
+        // loop does not apply), over the engine or the tied engine.
+        let opt = opts.optimizer_at(k);
+        let host = |e: &mut dyn Engine, state: &mut Checkpoint, each| match opt {
+            Optimizer::Adam => optimize_with(e, &objective, state, plan.end(k), lr_at, each),
+            Optimizer::Lbfgs => optimize_lbfgs(e, &objective, state, plan.end(k), opts.lr, each),
+        };
         match &mut engine {
-            // L-BFGS runs on the host whatever the engine (the engine only evaluates).
-            engine_choice::Built::Gpu(g) if lbfgs_here => {
-                let r = if untied {
-                    optimize_lbfgs(&mut *g, &objective, &mut state, plan.end(k), lr_lbfgs, each)
-                } else {
-                    optimize_lbfgs(&mut ties::Tied::new(&mut *g, tie), &objective, &mut state, plan.end(k), lr_lbfgs, each)
-                };
-                let mb = g.memory_bytes() as f64 / (1u64 << 20) as f64;
-                gpu_memory_mb = Some(gpu_memory_mb.map_or(mb, |m: f64| m.max(mb)));
-                r
-            }
-            engine_choice::Built::Cpu(c) if lbfgs_here && opts.untied => optimize_lbfgs(c, &objective, &mut state, plan.end(k), lr_lbfgs, each),
-            engine_choice::Built::Cpu(c) if lbfgs_here => optimize_lbfgs(&mut ties::Tied::new(c, tie), &objective, &mut state, plan.end(k), lr_lbfgs, each),
             engine_choice::Built::Gpu(g) => {
-                let r = if untied {
-                    gpu_loop::optimize_with(g, objective.style, &mut state, plan.end(k), lr_at, every, each)
-                } else {
-                    optimize_with(&mut ties::Tied::new(&mut *g, tie), &objective, &mut state, plan.end(k), lr_at, each)
+                let r = match (untied, opt) {
+                    (true, Optimizer::Adam) => gpu_loop::optimize_with(g, objective.style, &mut state, plan.end(k), lr_at, every, each),
+                    (true, Optimizer::Lbfgs) => host(&mut *g, &mut state, each),
+                    (false, _) => host(&mut ties::Tied::new(&mut *g, tie), &mut state, each),
                 };
                 let mb = g.memory_bytes() as f64 / (1u64 << 20) as f64;
                 gpu_memory_mb = Some(gpu_memory_mb.map_or(mb, |m: f64| m.max(mb)));
                 r
             }
-            engine_choice::Built::Cpu(c) if opts.untied => optimize_with(c, &objective, &mut state, plan.end(k), lr_at, each),
-            engine_choice::Built::Cpu(c) => optimize_with(&mut ties::Tied::new(c, tie), &objective, &mut state, plan.end(k), lr_at, each),
+            engine_choice::Built::Cpu(c) if opts.untied => host(c, &mut state, each),
+            engine_choice::Built::Cpu(c) => host(&mut ties::Tied::new(c, tie), &mut state, each),
         }
         .map_err(|e| {
             // A failed loop leaves no empty output directory it created (remove_dir removes

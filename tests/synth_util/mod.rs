@@ -53,3 +53,15 @@ pub fn cached_tables(cache: &Path) -> PathBuf {
     let (p, _) = run(env!("CARGO_BIN_EXE_precompute"), &[&obj, "--resolution", "64", "--levels", "6", "--cache-dir", c]);
     PathBuf::from(p["path"].as_str().unwrap())
 }
+
+/// Run synth on `tables` and pebbles with `extra`: it must refuse, exit status 2; its stderr.
+pub fn refused(tables: &Path, w: &Path, extra: &[&str]) -> String {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_synth"))
+        .args([tables.to_str().unwrap(), asset("styles/pebbles.jpg").to_str().unwrap(), "--weights", w.to_str().unwrap()])
+        .args(extra)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    err
+}
