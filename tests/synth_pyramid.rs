@@ -164,6 +164,8 @@ fn scales_run_is_cached_deterministic_and_resumable() {
     let (ja, err) = synth(&t64, &w, &a, "3,3", "1", &[]);
     assert!(err.contains("computing the 32x32 tables"), "{err}");
     assert_eq!((ja["steps"].as_u64(), ja["scales"].clone()), (Some(6), serde_json::json!([32, 64])));
+    let per: Vec<(u64, u64)> = ja["per_scale"].as_array().unwrap().iter().map(|t| (t["resolution"].as_u64().unwrap(), t["steps"].as_u64().unwrap())).collect();
+    assert_eq!(per, [(32, 3), (64, 3)]);
     let obj = std::fs::read_dir(cache.join("unwrap")).unwrap().flatten().find(|e| e.path().is_dir()).unwrap().path();
     let obj = std::fs::read_dir(&obj).unwrap().flatten().map(|e| e.path()).find(|p| p.extension().is_some_and(|x| x == "obj")).unwrap();
     let other = tmp.path().join("other");
@@ -189,6 +191,8 @@ fn scales_run_is_cached_deterministic_and_resumable() {
     assert_eq!(jc["steps"], 4);
     let (jc, _) = synth(&t64, &w, &c, "3,3", "2", &["--resume"]);
     assert_eq!(jc["steps_run"], 2);
+    // The resumed run lists only the scale it ran, with the steps it ran there.
+    assert_eq!(jc["per_scale"].as_array().map(|a| (a.len(), a[0]["resolution"].clone(), a[0]["steps"].clone())), Some((1, 64.into(), 2.into())));
     same_files(&a, &c);
 
     // Other scales are another run: refused.

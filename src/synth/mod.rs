@@ -196,6 +196,19 @@ pub struct Outcome {
     /// The CPU engine's blocks (0 = block1) recomputed in the backward pass at the finest
     /// scale to fit the memory limit (`synth::memory::plan`).
     pub recomputed_blocks: Vec<usize>,
+    /// What each scale run by this invocation cost, coarsest first (a resumed run lists the
+    /// scales it ran).
+    pub per_scale: Vec<ScaleTime>,
+}
+
+/// One scale's share of a run: its steps (loss and gradient evaluations) and the seconds of
+/// its optimization loop, from its first step to its last (the engine's set-up and the transfer
+/// to the next scale are outside), so `seconds / steps` is that resolution's cost per step.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScaleTime {
+    pub resolution: u32,
+    pub steps: usize,
+    pub seconds: f64,
 }
 
 impl Outcome {
@@ -221,6 +234,12 @@ impl Outcome {
             "adapter": self.adapter,
             "gpu_memory_mb": self.gpu_memory_mb,
             "recomputed_blocks": self.recomputed_blocks,
+            "per_scale": self.per_scale.iter().map(|t| serde_json::json!({
+                "resolution": t.resolution,
+                "steps": t.steps,
+                "seconds": t.seconds,
+                "seconds_per_step": if t.steps > 0 { t.seconds / t.steps as f64 } else { 0.0 },
+            })).collect::<Vec<_>>(),
         })
     }
 }
@@ -580,6 +599,7 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
     let mut content_targets;
     let mut gpu_memory_mb: Option<f64> = None;
     let mut tied_texels;
+    let mut per_scale = Vec::new();
     loop {
         let k = state.scale;
         let tables_k = pres[k].tables();
@@ -628,6 +648,7 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
         // The scale's optimizer on the host (L-BFGS always; Adam wherever the GPU's on-device
         // loop does not apply), over the engine or the tied engine.
         let opt = opts.optimizer_at(k);
+        let (scale_start, scale_step) = (Instant::now(), state.step);
         let host = |e: &mut dyn Engine, state: &mut Checkpoint, each| match opt {
             Optimizer::Adam => optimize_with(e, &objective, state, plan.end(k), lr_at, each),
             Optimizer::Lbfgs => optimize_lbfgs(e, &objective, state, plan.end(k), opts.lr, each),
@@ -654,6 +675,7 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
             }
             non_finite_loss_is_the_weights(e, &opts.weights)
         })?;
+        per_scale.push(ScaleTime { resolution: res, steps: state.step - scale_step, seconds: scale_start.elapsed().as_secs_f64() });
         // What this scale hands on is the tied texture (the state keeps its own values, so a
         // resumed run continues exactly as a straight one).
         tied_texels = state.texels.clone();
@@ -761,5 +783,6 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
         adapter: gpu_ctx.as_ref().filter(|_| engine.name() == "gpu").map(|c| c.adapter_name()),
         gpu_memory_mb,
         recomputed_blocks: recompute.last().map_or(Vec::new(), |r| (0..r.len()).filter(|&b| r[b]).collect()),
+        per_scale,
     })
 }
