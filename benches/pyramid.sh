@@ -17,7 +17,10 @@
 #   huge:         bunny HUGE_RES² (2048): peak RSS and s/step of HUGE_STEPS (2) single-scale
 #                 steps (the finest scale of a pyramid), beside synth's up-front estimate; once
 #                 with the memory available and once under --max-memory HUGE_LIMIT (3400 MB),
-#                 where the engine recomputes more blocks (same bytes, more time).
+#                 where the engine recomputes more blocks (same bytes, more time); then the
+#                 pyramid's finest scale as the preset runs it (L-BFGS, its history counted in
+#                 the plan): `--scales H/4,H/2,H --steps 1,1,HUGE_LBFGS_STEPS` (14: the history of
+#                 10 pairs fills), peak RSS and the finest scale's s/step (`per_scale`).
 # One unwrap of the bunny (packed for UNWRAP_RES², default 1024) serves every resolution.
 # Every figure is from this one run. PARTS (default "quality speed big huge") picks and orders
 # the parts, e.g. PARTS="speed huge" for the cost per texel and the 2048² memory alone. Reduced settings (to validate or on a busy machine), e.g.:
@@ -37,6 +40,7 @@ big=${BIG_RES:-1024}
 huge=${HUGE_RES:-2048}
 huge_steps=${HUGE_STEPS:-2}
 huge_limit=${HUGE_LIMIT:-3400}
+huge_lbfgs=${HUGE_LBFGS_STEPS:-14}
 unwrap_res=${UNWRAP_RES:-1024}
 threads=${THREADS:-$(nproc)}
 pair=${PAIR:-}  # non-empty: each style's single-scale and pyramid runs side by side
@@ -118,6 +122,9 @@ part_huge() {
     synth "huge" "$th" "$assets/styles/pebbles.jpg" --weights "$weights" --steps "$huge_steps" --checkpoint-every 0 --out "$outdir/huge"
     synth "huge_bounded" "$th" "$assets/styles/pebbles.jpg" --weights "$weights" --steps "$huge_steps" --checkpoint-every 0 \
         --max-memory "$huge_limit" --out "$outdir/huge_bounded"
+    echo "bench-pyramid: $huge², the preset's finest scale (L-BFGS), $huge_lbfgs steps" >&2
+    synth "huge_pyramid" "$th" "$assets/styles/pebbles.jpg" --weights "$weights" --scales "$((huge / 4)),$((huge / 2)),$huge" \
+        --steps "1,1,$huge_lbfgs" --checkpoint-every 0 --out "$outdir/huge_pyramid"
 }
 for part in $parts; do
     "part_$part"
@@ -159,4 +166,11 @@ if h and "huge_bounded" in runs:
     print(f"| same, --max-memory: peak RSS (estimate {hb['memory_estimate_mb']:.0f} MB, recomputed blocks {hb.get('recomputed_blocks')}) | {hb['rss_mb']:.0f} MB | unbounded: {h['rss_mb']:.0f} MB | {hb['rss_mb']/h['rss_mb']:.2f}x |")
     print(f"| same, --max-memory: s/step | {hb['seconds_per_step']:.2f} s | {h['seconds_per_step']:.2f} s | {hb['seconds_per_step']/h['seconds_per_step']:.2f}x |")
     print(f"| same, --max-memory: texture bytes equal the unbounded run's | {open(hb['texture'],'rb').read() == open(h['texture'],'rb').read()} | | |")
+hp = runs.get("huge_pyramid")
+if hp:
+    fin = hp["per_scale"][-1]
+    print(f"| bunny {fin['resolution']}², the pyramid's finest scale (L-BFGS, {fin['steps']} steps): peak RSS (estimate {hp['memory_estimate_mb']:.0f} MB, recomputed blocks {hp.get('recomputed_blocks')}) | {hp['rss_mb']:.0f} MB | goal 4096 MB | {hp['rss_mb']/4096:.2f}x |")
+    adam = f"{h['seconds_per_step']:.2f} s (Adam, single scale)" if h else ""
+    ratio = f"{fin['seconds_per_step']/h['seconds_per_step']:.2f}x" if h else ""
+    print(f"| same run: s/step at {fin['resolution']}² | {fin['seconds_per_step']:.2f} s | {adam} | {ratio} |")
 PY
