@@ -145,3 +145,39 @@ fn the_soft_memory_target_recomputes_blocks_only_where_it_helps() {
     let (back, back_plan) = memory::plan_default(&net, &pres, None, Some(1)).unwrap();
     assert_eq!((back.total(), &back_plan), (free.total(), &free_plan));
 }
+
+/// Where the L-BFGS history pushes a run past the soft target even with every block recomputed,
+/// `memory::plan_default_fit` keeps the most pairs that fit it (and all of them when the user
+/// chose the history, or when nothing would fit).
+#[test]
+fn the_soft_memory_target_shrinks_the_lbfgs_history_only_as_far_as_needed() {
+    use memory::OptimizerState::{Adam, Lbfgs};
+    let tmp = tempfile::tempdir().unwrap();
+    let tables = synth_util::precompute_file(&synth_util::teapot(), 64, tmp.path());
+    let pre = surftex::precompute::Precompute::open(&tables).unwrap();
+    let vgg = random_vgg([6, 8, 8, 10, 10], 4);
+    let net = Network::new(&vgg, &LayerSet::All, "test").unwrap();
+    let pres = [pre];
+    let states = |m| [Lbfgs(m)];
+    let least = |m| memory::plan_for(&net, &pres, Some(0), &states(m)).unwrap().0.total();
+    // Between the all-recomputed estimates with 4 and with 5 pairs: 4 is what fits.
+    let target = (least(4) + least(5)) / 2;
+    assert!(least(4) < target && target < least(10));
+    let (est, plan, kept) = memory::plan_default_fit(&net, &pres, None, Some(target), &states(10), true).unwrap();
+    assert_eq!(kept, Some(4));
+    assert!(est.total() <= target && plan[0].contains(&true), "{} <= {target}", est.total());
+    // The user's history is kept (the plan is plan_default's).
+    let (est, plan, kept) = memory::plan_default_fit(&net, &pres, None, Some(target), &states(10), false).unwrap();
+    assert_eq!(kept, Some(10));
+    assert_eq!((est.total(), plan), {
+        let (e, p) = memory::plan_default_for(&net, &pres, None, Some(target), &states(10)).unwrap();
+        (e.total(), p)
+    });
+    // A target that 10 pairs meet shrinks nothing; one below the fewest pairs' falls back.
+    let free = memory::plan_for(&net, &pres, None, &states(10)).unwrap().0.total();
+    assert_eq!(memory::plan_default_fit(&net, &pres, None, Some(free + 1), &states(10), true).unwrap().2, Some(10));
+    let low = least(memory::MIN_FIT_HISTORY) - 1;
+    assert_eq!(memory::plan_default_fit(&net, &pres, None, Some(low), &states(10), true).unwrap().2, Some(10));
+    // Adam alone has no history to shrink.
+    assert_eq!(memory::plan_default_fit(&net, &pres, None, Some(target), &[Adam], true).unwrap().2, None);
+}

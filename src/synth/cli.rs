@@ -39,8 +39,10 @@ pub struct Args {
     pub optimizer: Option<String>,
     /// (s, y) pairs L-BFGS keeps: each costs two vectors of 3 floats per texel (at 2048²,
     /// 2.7M texels, 65 MB a pair).
-    #[arg(long, default_value_t = super::lbfgs::DEFAULT_MEMORY)]
-    pub lbfgs_history: usize,
+    /// Default 10; without this option, fewer where 10 would pass the default 4,000 MB target
+    /// (at 2048² on a pyramid, say so on stderr).
+    #[arg(long)]
+    pub lbfgs_history: Option<usize>,
     /// Seed of the texture's initialization.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -217,12 +219,13 @@ pub fn main(args: Args) -> Result<super::Outcome> {
         None if multi => super::pyramid::default_optimizers(scales),
         None => vec![super::Optimizer::Adam],
     };
-    if args.lbfgs_history == 0 {
+    if args.lbfgs_history == Some(0) {
         return Err(Error::input("--lbfgs-history", "must be at least 1"));
     }
     let mut opts = Options::new(args.precompute, args.style, args.weights, args.out);
     opts.optimizer = optimizer;
-    opts.lbfgs_memory = args.lbfgs_history;
+    opts.lbfgs_memory = args.lbfgs_history.unwrap_or(super::lbfgs::DEFAULT_MEMORY);
+    opts.lbfgs_fit = args.lbfgs_history.is_none();
     opts.steps = plan.as_ref().map_or(steps[0], super::pyramid::Plan::total);
     opts.plan = plan;
     opts.style_texel_size = args.style_texel_size;

@@ -129,21 +129,21 @@ pub fn plan_for(net: &Network, pres: &[Precompute], limit: Option<usize>, optimi
     let opt_at = |i: usize| *optimizers.get(i).or(optimizers.last()).unwrap_or(&OptimizerState::Adam);
     let mut worst = Estimate::default();
     let mut plans = Vec::with_capacity(pres.len());
-    let mut coarser = 0;
     for (i, pre) in pres.iter().enumerate() {
         let tables = pre.tables();
         let mut engine = CpuEngine::new(net, Domain::Surface(tables.clone()))?;
-        let fixed = parts_for(net, pre, 0, coarser, opt_at(i));
+        // No coarser tables: synth gives each scale's pages back once its texture is handed on
+        // (`Precompute::release_pages`), before the next scale's first step.
+        let fixed = parts_for(net, pre, 0, 0, opt_at(i));
         if let Some(limit) = limit {
             // What the activations may take, their share of the slack included.
             engine.fit_peak(limit.saturating_sub(fixed.total()) / 103 * 100);
         }
-        let e = parts_for(net, pre, engine.peak_bytes(), coarser, opt_at(i));
+        let e = parts_for(net, pre, engine.peak_bytes(), 0, opt_at(i));
         if e.total() > worst.total() {
             worst = e;
         }
         plans.push(engine.recompute().to_vec());
-        coarser += table_bytes(&tables);
     }
     Ok((worst, plans))
 }
@@ -181,6 +181,50 @@ pub fn plan_default_for(
         }
     }
     Ok((est, plans))
+}
+
+/// The fewest (s, y) pairs [`plan_default_fit`] lets L-BFGS keep to meet the soft target.
+pub const MIN_FIT_HISTORY: usize = 3;
+
+/// [`plan_default_for`] where the L-BFGS history may also shrink (`shrink`: the user did not
+/// choose `--lbfgs-history`): when the plan with `states`' pairs passes `soft_target` even with
+/// every block recomputed, the most pairs (at least [`MIN_FIT_HISTORY`]) with which it fits,
+/// every L-BFGS scale alike. Returns the plan and the pairs kept (those of `states` when
+/// nothing shrank, or when no history fits: then the plan is [`plan_default_for`]'s). Why:
+/// at 2048² ten pairs are 650 MB, enough to push a pyramid's finest scale past 4 GB, while
+/// fewer pairs cost little (bunny 128², 300 evaluations: 5 pairs 2.720e7, 10 pairs 2.744e7).
+pub fn plan_default_fit(
+    net: &Network,
+    pres: &[Precompute],
+    limit: Option<usize>,
+    soft_target: Option<usize>,
+    states: &[OptimizerState],
+    shrink: bool,
+) -> Result<(Estimate, Vec<Vec<bool>>, Option<usize>)> {
+    let history = states.iter().find_map(|s| match s {
+        OptimizerState::Lbfgs(m) => Some(*m),
+        OptimizerState::Adam => None,
+    });
+    let (est, plans) = plan_default_for(net, pres, limit, soft_target, states)?;
+    let (Some(m), Some(t), true) = (history, soft_target, shrink) else { return Ok((est, plans, history)) };
+    let target = limit.map_or(t, |l| l.min(t));
+    if est.total() <= target {
+        return Ok((est, plans, history));
+    }
+    for fewer in (MIN_FIT_HISTORY..m).rev() {
+        let shrunk: Vec<OptimizerState> = states
+            .iter()
+            .map(|s| match s {
+                OptimizerState::Lbfgs(_) => OptimizerState::Lbfgs(fewer),
+                OptimizerState::Adam => OptimizerState::Adam,
+            })
+            .collect();
+        let (e, p) = plan_for(net, pres, Some(target), &shrunk)?;
+        if e.total() <= target {
+            return Ok((e, p, Some(fewer)));
+        }
+    }
+    Ok((est, plans, history))
 }
 
 /// The limit a run must fit: `--max-memory` MB, else what the system has available now

@@ -88,6 +88,9 @@ pub struct Options {
     pub optimizer: Vec<Optimizer>,
     /// (s, y) pairs L-BFGS keeps (`--lbfgs-history`).
     pub lbfgs_memory: usize,
+    /// Whether fewer pairs may be kept where `lbfgs_memory` would pass the default memory
+    /// target (`memory::plan_default_fit`; true unless `--lbfgs-history` was given).
+    pub lbfgs_fit: bool,
     /// The GPU engine's device memory budget in MiB (default: the adapter's device-local memory).
     pub gpu_memory_mb: Option<f64>,
     /// The GPU engine on its plain f32 path only (`--gpu-paths plain`), not the faster paths
@@ -157,6 +160,7 @@ impl Options {
             engine: engine_choice::EngineChoice::Auto,
             optimizer: vec![Optimizer::Adam],
             lbfgs_memory: lbfgs::DEFAULT_MEMORY,
+            lbfgs_fit: true,
             gpu_memory_mb: None,
             gpu_plain: false,
         }
@@ -199,6 +203,9 @@ pub struct Outcome {
     /// What each scale run by this invocation cost, coarsest first (a resumed run lists the
     /// scales it ran).
     pub per_scale: Vec<ScaleTime>,
+    /// The (s, y) pairs L-BFGS kept (`None` when no scale ran L-BFGS): `--lbfgs-history`, or
+    /// fewer where the default would pass the default memory target.
+    pub lbfgs_history: Option<usize>,
 }
 
 /// One scale's share of a run: its steps (loss and gradient evaluations) and the seconds of
@@ -240,6 +247,7 @@ impl Outcome {
                 "seconds": t.seconds,
                 "seconds_per_step": if t.steps > 0 { t.seconds / t.steps as f64 } else { 0.0 },
             })).collect::<Vec<_>>(),
+            "lbfgs_history": self.lbfgs_history,
         })
     }
 }
@@ -523,9 +531,24 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
             Optimizer::Lbfgs => memory::OptimizerState::Lbfgs(opts.lbfgs_memory),
         })
         .collect();
-    let (est, recompute) =
-        memory::plan_default_for(&net, &pres, limit.map(|l| l.0), opts.max_memory_mb.is_none().then_some(memory::DEFAULT_TARGET_BYTES), &states)?;
+    let soft = opts.max_memory_mb.is_none().then_some(memory::DEFAULT_TARGET_BYTES);
+    let (est, recompute, history) = memory::plan_default_fit(&net, &pres, limit.map(|l| l.0), soft, &states, opts.lbfgs_fit)?;
     memory::check(&opts.precompute, finest, &est, limit)?;
+    // Fewer L-BFGS pairs where the default history would pass the default memory target; the
+    // run (its fingerprint included) is then that of `--lbfgs-history` with those pairs.
+    let fitted;
+    let opts = match history {
+        Some(m) if m != opts.lbfgs_memory => {
+            progress.note(&format!(
+                "synth: L-BFGS keeps {m} pairs, not {}, to stay within {:.0} MB (choose with --lbfgs-history or --max-memory)",
+                opts.lbfgs_memory,
+                memory::DEFAULT_TARGET_BYTES as f64 / (1 << 20) as f64
+            ));
+            fitted = Options { lbfgs_memory: m, lbfgs_fit: false, ..opts.clone() };
+            &fitted
+        }
+        _ => opts,
+    };
     // The engine: the device is chosen once, an engine is built per scale. Style transfer's
     // content term runs on the CPU engine only (`auto` keeps it there).
     let engine_pick = match (opts.content.is_some(), opts.engine) {
@@ -703,6 +726,9 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
             st.filled,
             st.unreached
         ));
+        // This scale's tables are not read again: their pages go back, so the finer scales'
+        // peak holds no coarser tables (`memory::plan_for` counts none).
+        coarse.release_pages();
         state.texels = texels;
         state.scale = k + 1;
         set_optimizer(&mut state, opts.optimizer_at(k + 1), opts.lbfgs_memory);
@@ -784,5 +810,6 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
         gpu_memory_mb,
         recomputed_blocks: recompute.last().map_or(Vec::new(), |r| (0..r.len()).filter(|&b| r[b]).collect()),
         per_scale,
+        lbfgs_history: history,
     })
 }
