@@ -61,7 +61,8 @@ pub fn compute_with(mesh: &Mesh, params: &Params, border_rule: texels::BorderRul
     clock.lap("frames");
     let look = taps::Lookup { mesh, width: w, height: h, at_pixel: &tex.at_pixel, face_chart: &face_chart, texel_chart: &texel_chart };
 
-    let walk = Walk { surf: &surf, look: &look, point: &tex.point, frame: &texel_frame };
+    let prepared = look.prepared();
+    let walk = Walk { surf: &surf, look: &prepared, point: &tex.point, frame: &texel_frame };
     let (mut pyramid, landing) = level0(&walk, s, &mut clock);
     let origin = mesh.bounds().map(|b| b.0).unwrap_or(DVec3::ZERO);
     deeper_levels(&mut pyramid, &walk, &texel_position, origin, s, params.levels, &mut clock);
@@ -97,7 +98,7 @@ pub fn compute_with(mesh: &Mesh, params: &Params, border_rule: texels::BorderRul
 /// surface point and frame.
 struct Walk<'a> {
     surf: &'a Surface<'a>,
-    look: &'a taps::Lookup<'a>,
+    look: &'a taps::Prepared,
     point: &'a [SurfacePoint],
     frame: &'a [[DVec3; 3]],
 }

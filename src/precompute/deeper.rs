@@ -14,7 +14,7 @@
 //! group (as at level 0).
 
 use super::graph::Graph;
-use super::taps::{mirror, tap_direction, Lookup};
+use super::taps::{mirror, tap_direction, Prepared};
 use super::trace::{Surface, SurfacePoint};
 use crate::tables::{CENTRE, TAPS};
 use glam::DVec3;
@@ -35,7 +35,7 @@ pub struct GroupTaps {
 #[allow(clippy::too_many_arguments)]
 pub fn group_taps(
     surf: &Surface,
-    look: &Lookup,
+    look: &Prepared,
     graph: &Graph,
     texel_group: &[u32],
     me: u32,

@@ -12,7 +12,7 @@
 use super::trace::{Surface, SurfacePoint};
 use crate::mesh::Mesh;
 use crate::tables::{CENTRE, CORNERS, TAPS};
-use glam::DVec3;
+use glam::{DVec2, DVec3};
 
 /// Grid offsets (dy, dx) of tap k.
 pub fn tap_offset(k: usize) -> (i32, i32) {
@@ -46,59 +46,135 @@ pub struct Lookup<'a> {
 
 const SNAP: f64 = 1e-7;
 
+/// `v.floor()` for finite `v`, exact, without the libm call the baseline target makes of it
+/// (no SSE4.1 `roundsd`): truncation through i64 is exact below 2^52, where every f64 with a
+/// fraction lies, and the sign is copied so that −0 stays −0 as with `floor`.
+#[inline]
+fn floor(v: f64) -> f64 {
+    if !(v.abs() < 4_503_599_627_370_496.0) {
+        return v;
+    }
+    let t = v as i64 as f64;
+    (if t > v { t - 1.0 } else { t }).copysign(v)
+}
+
+/// `v.round()` (half away from zero) for finite `v`, exact, likewise: the fraction v − trunc(v)
+/// is exact in f64.
+#[inline]
+fn round(v: f64) -> f64 {
+    if !(v.abs() < 4_503_599_627_370_496.0) {
+        return v;
+    }
+    let t = (v as i64 as f64).copysign(v);
+    if (v - t).abs() >= 0.5 { t + 1f64.copysign(v) } else { t }
+}
+
+/// The bilinear lookup of a landing point at pixel position `q` whose face is in UV chart
+/// `chart`; `at(x, y)` gives the (texel, chart) at a pixel inside the image. The one
+/// implementation behind [`Lookup::bilinear`] and [`Prepared::bilinear`].
+#[inline]
+fn bilinear_at(q: DVec2, chart: u32, width: u32, height: u32, at: impl Fn(usize, usize) -> (u32, u32)) -> Option<[(u32, f64); CORNERS]> {
+    let (px, py) = (q.x - 0.5, q.y - 0.5);
+    if !px.is_finite() || !py.is_finite() {
+        return None;
+    }
+    // Snap near-integer positions onto the texel centre, so an exact landing puts all its
+    // weight on corner 0 whatever the round-off side.
+    let snap = |v: f64| if (v - round(v)).abs() < SNAP { round(v) } else { v };
+    let (px, py) = (snap(px), snap(py));
+    let (x0, y0) = (floor(px), floor(py));
+    let (fx, fy) = (px - x0, py - y0);
+    let mut out = [(u32::MAX, 0.0); CORNERS];
+    let mut sum = 0.0;
+    for (c, (ox, oy, w)) in [(0.0, 0.0, (1.0 - fx) * (1.0 - fy)), (1.0, 0.0, fx * (1.0 - fy)), (0.0, 1.0, (1.0 - fx) * fy), (1.0, 1.0, fx * fy)]
+        .into_iter()
+        .enumerate()
+    {
+        let (x, y) = (x0 + ox, y0 + oy);
+        if w <= 0.0 || x < 0.0 || y < 0.0 || x >= width as f64 || y >= height as f64 {
+            continue;
+        }
+        let (t, tc) = at(x as usize, y as usize);
+        if t == u32::MAX || tc != chart {
+            continue;
+        }
+        out[c] = (t, w);
+        sum += w;
+    }
+    if sum <= 0.0 {
+        return None;
+    }
+    for c in &mut out {
+        c.1 /= sum;
+    }
+    Some(out)
+}
+
+/// The kept corner of largest weight (first on ties).
+#[inline]
+fn largest(c: &[(u32, f64); CORNERS]) -> Option<u32> {
+    let mut best = (u32::MAX, 0.0);
+    for &(t, w) in c {
+        if t != u32::MAX && w > best.1 {
+            best = (t, w);
+        }
+    }
+    (best.0 != u32::MAX).then_some(best.0)
+}
+
 impl Lookup<'_> {
     /// Bilinear corners (texel, weight) of a landing point, renormalized over the kept ones;
     /// `None` when no corner is kept. Corner order: (x0,y0), (x0+1,y0), (x0,y0+1), (x0+1,y0+1).
     pub fn bilinear(&self, p: SurfacePoint) -> Option<[(u32, f64); CORNERS]> {
         let q = super::texels::pixel_of(self.mesh, p, self.width as f64, self.height as f64);
-        let (px, py) = (q.x - 0.5, q.y - 0.5);
-        if !px.is_finite() || !py.is_finite() {
-            return None;
-        }
-        // Snap near-integer positions onto the texel centre, so an exact landing puts all its
-        // weight on corner 0 whatever the round-off side.
-        let snap = |v: f64| if (v - v.round()).abs() < SNAP { v.round() } else { v };
-        let (px, py) = (snap(px), snap(py));
-        let (x0, y0) = (px.floor(), py.floor());
-        let (fx, fy) = (px - x0, py - y0);
         let chart = self.face_chart[p.face as usize];
-        let mut out = [(u32::MAX, 0.0); CORNERS];
-        let mut sum = 0.0;
-        for (c, (ox, oy, w)) in [(0.0, 0.0, (1.0 - fx) * (1.0 - fy)), (1.0, 0.0, fx * (1.0 - fy)), (0.0, 1.0, (1.0 - fx) * fy), (1.0, 1.0, fx * fy)]
-            .into_iter()
-            .enumerate()
-        {
-            let (x, y) = (x0 + ox, y0 + oy);
-            if w <= 0.0 || x < 0.0 || y < 0.0 || x >= self.width as f64 || y >= self.height as f64 {
-                continue;
-            }
-            let t = self.at_pixel[y as usize * self.width as usize + x as usize];
-            if t == u32::MAX || self.texel_chart[t as usize] != chart {
-                continue;
-            }
-            out[c] = (t, w);
-            sum += w;
-        }
-        if sum <= 0.0 {
-            return None;
-        }
-        for c in &mut out {
-            c.1 /= sum;
-        }
-        Some(out)
+        bilinear_at(q, chart, self.width, self.height, |x, y| {
+            let t = self.at_pixel[y * self.width as usize + x];
+            (t, if t == u32::MAX { u32::MAX } else { self.texel_chart[t as usize] })
+        })
     }
 
     /// The texel of a point under nearest interpolation: the kept bilinear corner of largest
     /// weight (first on ties).
     pub fn nearest(&self, p: SurfacePoint) -> Option<u32> {
-        let c = self.bilinear(p)?;
-        let mut best = (u32::MAX, 0.0);
-        for &(t, w) in &c {
-            if t != u32::MAX && w > best.1 {
-                best = (t, w);
-            }
-        }
-        (best.0 != u32::MAX).then_some(best.0)
+        largest(&self.bilinear(p)?)
+    }
+
+    /// This lookup with its data laid out for many lookups ([`Prepared`]).
+    pub fn prepared(&self) -> Prepared {
+        let face = (0..self.mesh.triangles.len()).map(|f| (self.mesh.uv_corners(f), self.face_chart[f])).collect();
+        let pixel = self.at_pixel.iter().map(|&t| [t, if t == u32::MAX { u32::MAX } else { self.texel_chart[t as usize] }]).collect();
+        Prepared { width: self.width, height: self.height, face, pixel }
+    }
+}
+
+/// A [`Lookup`] whose answers are the same bit for bit, with what one lookup reads gathered:
+/// each face's UV corners beside its chart (one record instead of the UV triangle and three UV
+/// vertices), and each pixel's texel beside that texel's chart (one entry instead of two arrays).
+/// The walks of every level make millions of lookups, most of them missing the cache.
+pub struct Prepared {
+    width: u32,
+    height: u32,
+    face: Vec<([DVec2; 3], u32)>,
+    pixel: Vec<[u32; 2]>,
+}
+
+impl Prepared {
+    /// [`Lookup::bilinear`].
+    #[inline]
+    pub fn bilinear(&self, p: SurfacePoint) -> Option<[(u32, f64); CORNERS]> {
+        let (uv, chart) = &self.face[p.face as usize];
+        let q = super::texels::pixel_of_uv(uv, p.bary, self.width as f64, self.height as f64);
+        bilinear_at(q, *chart, self.width, self.height, |x, y| {
+            let e = self.pixel[y * self.width as usize + x];
+            (e[0], e[1])
+        })
+    }
+
+    /// [`Lookup::nearest`].
+    #[inline]
+    pub fn nearest(&self, p: SurfacePoint) -> Option<u32> {
+        largest(&self.bilinear(p)?)
     }
 }
 
@@ -113,7 +189,7 @@ pub struct Level0Texel {
 }
 
 /// Compute one texel's level-0 taps.
-pub fn level0_texel(surf: &Surface, look: &Lookup, me: u32, start: SurfacePoint, frame: &[DVec3; 3], s: f64, scratch: &mut Vec<SurfacePoint>) -> Level0Texel {
+pub fn level0_texel(surf: &Surface, look: &Prepared, me: u32, start: SurfacePoint, frame: &[DVec3; 3], s: f64, scratch: &mut Vec<SurfacePoint>) -> Level0Texel {
     let mut corners: [Option<[(u32, f64); CORNERS]>; TAPS] = [None; TAPS];
     let mut landing = [None; TAPS];
     for k in 0..TAPS {

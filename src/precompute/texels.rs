@@ -127,8 +127,13 @@ pub fn pixel_corners(mesh: &Mesh, f: usize, w: u32, h: u32) -> [DVec2; 3] {
 /// Pixel-space position of surface point `p` through its own face's UVs in a W×H image (the
 /// one map from barycentrics to pixels: level-0 taps, border ties, the seam measure).
 pub fn pixel_of(mesh: &Mesh, p: SurfacePoint, w: f64, h: f64) -> DVec2 {
-    let uv = mesh.uv_corners(p.face as usize);
-    let t = uv[0] * p.bary[0] + uv[1] * p.bary[1] + uv[2] * p.bary[2];
+    pixel_of_uv(&mesh.uv_corners(p.face as usize), p.bary, w, h)
+}
+
+/// [`pixel_of`] from the face's UV corners `uv` and the point's barycentrics.
+#[inline]
+pub fn pixel_of_uv(uv: &[DVec2; 3], bary: [f64; 3], w: f64, h: f64) -> DVec2 {
+    let t = uv[0] * bary[0] + uv[1] * bary[1] + uv[2] * bary[2];
     DVec2::new(t.x * w, (1.0 - t.y) * h)
 }
 

@@ -26,16 +26,35 @@ pub struct SurfacePoint {
     pub bary: [f64; 3],
 }
 
-/// Per-face data the walk needs, precomputed once.
+/// Per-face data the walk needs inside a face, precomputed once (the corners live apart in
+/// [`Surface::corners`]: only [`Surface::position`] reads them, so the walk's records stay small).
 #[derive(Clone, Copy, Debug)]
 struct FaceGeom {
-    p: [DVec3; 3],
     e1: DVec3,
     e2: DVec3,
     /// Inverse of the Gram matrix [[e1·e1, e1·e2], [e1·e2, e2·e2]] as (a, b, c): [[a, b], [b, c]].
     inv: [f64; 3],
     n: DVec3,
     ok: bool,
+}
+
+/// What crossing edge i of a face (corners i, i+1; the walk leaves it opposite corner k = i+2)
+/// needs, precomputed once per (face, edge) from the same expressions the walk used to evaluate
+/// at every crossing, so the walk's bits do not change: the edge's unit direction from corner i
+/// to corner j, the unit normal of the edge in this face's plane pointing out of it, the one in
+/// the next face's plane pointing into it, and where corners i, j and the third one sit in the
+/// next face. A crossing that cannot be made (boundary, non-manifold edge, inconsistent
+/// adjacency, degenerate face across) stores why instead.
+#[derive(Clone, Copy, Debug)]
+struct Crossing {
+    edge: DVec3,
+    out_f: DVec3,
+    in_g: DVec3,
+    to: u32,
+    gi: u8,
+    gj: u8,
+    gk: u8,
+    fail: Option<WalkFail>,
 }
 
 /// Why a walk stopped early.
@@ -49,9 +68,10 @@ pub enum WalkFail {
 
 /// The surface as the walk sees it.
 pub struct Surface<'a> {
-    triangles: &'a [[u32; 3]],
-    links: &'a [[EdgeLink; 3]],
     faces: Vec<FaceGeom>,
+    cross: Vec<[Crossing; 3]>,
+    corners: Vec<[DVec3; 3]>,
+    _mesh: std::marker::PhantomData<&'a Mesh>,
 }
 
 /// Most face crossings of one walk before it is declared failed (a guard, never reached by a
@@ -62,9 +82,10 @@ const VERTEX_EPS: f64 = 1e-9;
 
 impl<'a> Surface<'a> {
     pub fn new(mesh: &'a Mesh, links: &'a [[EdgeLink; 3]]) -> Self {
-        let faces = (0..mesh.triangles.len())
-            .map(|f| {
-                let p = mesh.corners(f);
+        let corners: Vec<[DVec3; 3]> = (0..mesh.triangles.len()).map(|f| mesh.corners(f)).collect();
+        let faces: Vec<FaceGeom> = corners
+            .iter()
+            .map(|&p| {
                 let e1 = p[1] - p[0];
                 let e2 = p[2] - p[0];
                 let (g11, g12, g22) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
@@ -75,10 +96,51 @@ impl<'a> Surface<'a> {
                 let ok = det > 1e-24 * g11 * g22 && det.is_finite();
                 let inv = if ok { [g22 / det, -g12 / det, g11 / det] } else { [0.0; 3] };
                 let n = if ok { nraw.normalize() } else { DVec3::Z };
-                FaceGeom { p, e1, e2, inv, n, ok }
+                FaceGeom { e1, e2, inv, n, ok }
             })
             .collect();
-        Surface { triangles: &mesh.triangles, links, faces }
+        let triangles = &mesh.triangles;
+        let cross = (0..triangles.len())
+            .map(|f| {
+                std::array::from_fn(|i| {
+                    let (j, k) = ((i + 1) % 3, (i + 2) % 3);
+                    let failed = |e| Crossing { edge: DVec3::ZERO, out_f: DVec3::ZERO, in_g: DVec3::ZERO, to: u32::MAX, gi: 0, gj: 0, gk: 0, fail: Some(e) };
+                    let link = links[f][i];
+                    let Some((gf, ge)) = link.across() else {
+                        return failed(if link.is_non_manifold() { WalkFail::NonManifold } else { WalkFail::Boundary });
+                    };
+                    let (gf, ge) = (gf as usize, ge as usize);
+                    let (tf, tg) = (triangles[f], triangles[gf]);
+                    let (vi, vj) = (tf[i], tf[j]);
+                    let (gi, gj) = if tg[ge] == vi && tg[(ge + 1) % 3] == vj {
+                        (ge, (ge + 1) % 3)
+                    } else if tg[ge] == vj && tg[(ge + 1) % 3] == vi {
+                        ((ge + 1) % 3, ge)
+                    } else {
+                        return failed(WalkFail::Degenerate);
+                    };
+                    let gk = 3 - gi - gj;
+                    if !faces[gf].ok {
+                        return failed(WalkFail::Degenerate);
+                    }
+                    // Unfold: keep the component along the edge, turn the across-edge component
+                    // from "out of f" to "into g", both in their face's plane.
+                    let (p, pg) = (&corners[f], &corners[gf]);
+                    let pi = p[i];
+                    let edge = (p[j] - pi).normalize();
+                    let mut out_f = faces[f].n.cross(edge);
+                    if out_f.dot(p[k] - pi) > 0.0 {
+                        out_f = -out_f;
+                    }
+                    let mut in_g = faces[gf].n.cross(edge);
+                    if in_g.dot(pg[gk] - pi) < 0.0 {
+                        in_g = -in_g;
+                    }
+                    Crossing { edge, out_f, in_g, to: gf as u32, gi: gi as u8, gj: gj as u8, gk: gk as u8, fail: None }
+                })
+            })
+            .collect();
+        Surface { faces, cross, corners, _mesh: std::marker::PhantomData }
     }
 
     /// Unit normal of face `f` (the plane walks move in).
@@ -91,7 +153,7 @@ impl<'a> Surface<'a> {
     }
 
     pub fn position(&self, s: SurfacePoint) -> DVec3 {
-        let p = &self.faces[s.face as usize].p;
+        let p = &self.corners[s.face as usize];
         p[0] * s.bary[0] + p[1] * s.bary[1] + p[2] * s.bary[2]
     }
 
@@ -173,50 +235,22 @@ impl<'a> Surface<'a> {
             let s = bi + bj;
             let lambda = if s > 0.0 { (bj / s).clamp(VERTEX_EPS, 1.0 - VERTEX_EPS) } else { 0.5 };
             travelled += t_exit;
-            let link = self.links[face][i];
-            let Some((gf, ge)) = link.across() else {
-                return Err(if link.is_non_manifold() { WalkFail::NonManifold } else { WalkFail::Boundary });
-            };
-            let (gf, ge) = (gf as usize, ge as usize);
-            let tf = self.triangles[face];
-            let tg = self.triangles[gf];
-            let (vi, vj) = (tf[i], tf[j]);
-            let (gi, gj) = if tg[ge] == vi && tg[(ge + 1) % 3] == vj {
-                (ge, (ge + 1) % 3)
-            } else if tg[ge] == vj && tg[(ge + 1) % 3] == vi {
-                ((ge + 1) % 3, ge)
-            } else {
-                return Err(WalkFail::Degenerate);
-            };
-            let gk = 3 - gi - gj;
-            let gg = &self.faces[gf];
-            if !gg.ok {
-                return Err(WalkFail::Degenerate);
+            let c = &self.cross[face][i];
+            if let Some(e) = c.fail {
+                return Err(e);
             }
-            // Unfold: keep the component along the edge, turn the across-edge component from
-            // "out of f" to "into g", both in their face's plane.
-            let pi = g.p[i];
-            let edge = (g.p[j] - pi).normalize();
-            let mut out_f = g.n.cross(edge);
-            if out_f.dot(g.p[k] - pi) > 0.0 {
-                out_f = -out_f;
-            }
-            let mut in_g = gg.n.cross(edge);
-            if in_g.dot(gg.p[gk] - pi) < 0.0 {
-                in_g = -in_g;
-            }
-            let nd = edge * d.dot(edge) + in_g * d.dot(out_f).max(0.0);
+            let nd = c.edge * d.dot(c.edge) + c.in_g * d.dot(c.out_f).max(0.0);
             let nl = nd.length();
             if !(nl > 0.0) {
                 return Err(WalkFail::Degenerate);
             }
             d = nd / nl;
             let mut nb = [0.0; 3];
-            nb[gi] = 1.0 - lambda;
-            nb[gj] = lambda;
+            nb[c.gi as usize] = 1.0 - lambda;
+            nb[c.gj as usize] = lambda;
             b = nb;
-            face = gf;
-            entry = Some(gk);
+            face = c.to as usize;
+            entry = Some(c.gk as usize);
         }
         Err(WalkFail::Degenerate)
     }
