@@ -47,14 +47,14 @@ struct FaceGeom {
 /// adjacency, degenerate face across) stores why instead.
 #[derive(Clone, Copy, Debug)]
 struct Crossing {
-    edge: DVec3,
-    out_f: DVec3,
-    in_g: DVec3,
     to: u32,
     gi: u8,
     gj: u8,
     gk: u8,
     fail: Option<WalkFail>,
+    edge: DVec3,
+    out_f: DVec3,
+    in_g: DVec3,
 }
 
 /// Why a walk stopped early.
@@ -198,6 +198,7 @@ impl<'a> Surface<'a> {
             if !g.ok {
                 return Err(WalkFail::Degenerate);
             }
+            prefetch(&self.cross[face]);
             let db = Self::bary_dir(g, d);
             let mut t_exit = f64::INFINITY;
             let mut k_exit = usize::MAX;
@@ -253,6 +254,24 @@ impl<'a> Surface<'a> {
             entry = Some(c.gk as usize);
         }
         Err(WalkFail::Degenerate)
+    }
+}
+
+/// Ask for a face's crossing records while the walk works out where it leaves the face (they
+/// are read only then, and a walk's next face is rarely in the first-level cache).
+#[inline(always)]
+fn prefetch(c: &[Crossing; 3]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let p = c.as_ptr() as *const i8;
+        // SAFETY: prefetching has no architectural effect; the addresses lie inside `c`.
+        unsafe {
+            _mm_prefetch(p, _MM_HINT_T0);
+            _mm_prefetch(p.add(64), _MM_HINT_T0);
+            _mm_prefetch(p.add(128), _MM_HINT_T0);
+            _mm_prefetch(p.add(192), _MM_HINT_T0);
+        }
     }
 }
 
