@@ -63,5 +63,23 @@ pub fn options(a: Args) -> Result<stage::Options> {
 }
 
 pub fn main(args: Args) -> Result<Outcome> {
+    keep_freed_memory();
     stage::run(&options(args)?, &crate::cli::Terminal::notes())
+}
+
+/// The `precompute` binary's allocations all from the heap, and freed memory kept there: a run
+/// builds and drops many tables of 10–200 MB (forward taps, transposes, graph parts), and with
+/// glibc's defaults each is a mapping of its own, page-faulted and zeroed by the kernel again at
+/// every allocation. Kept, the later tables reuse the pages of the dropped ones (bunny 1024²,
+/// single thread: 246,000 minor faults → 186,000, about the peak's pages, system time 0.55 s →
+/// 0.42 s). The process ends after one run, so the memory it keeps is its peak, which is
+/// unchanged (750 MB). Only the binary sets this (the library's callers keep their malloc).
+fn keep_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only changes malloc parameters; it takes the allocator's own lock.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_MAX, 0);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, i32::MAX);
+        libc::mallopt(libc::M_TOP_PAD, 64 << 20);
+    }
 }

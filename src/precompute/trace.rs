@@ -212,6 +212,14 @@ impl<'a> Surface<'a> {
                     k_exit = k;
                 }
             }
+            // The walk leaves this face (its last sample lies past the exit): ask for the next
+            // face's records now, so they arrive while the samples and the unfolding are worked out.
+            if k_exit != usize::MAX && length > travelled + t_exit {
+                let c = &self.cross[face][(k_exit + 1) % 3];
+                if c.fail.is_none() {
+                    prefetch_face(&self.faces[c.to as usize], &self.cross[c.to as usize]);
+                }
+            }
             while next <= samples {
                 let at = length * next as f64 / samples as f64;
                 if at > travelled + t_exit {
@@ -271,6 +279,22 @@ fn prefetch(c: &[Crossing; 3]) {
             _mm_prefetch(p.add(64), _MM_HINT_T0);
             _mm_prefetch(p.add(128), _MM_HINT_T0);
             _mm_prefetch(p.add(192), _MM_HINT_T0);
+        }
+    }
+}
+
+/// Ask for a face's walk record and the first of its crossing records (see [`prefetch`]).
+#[inline(always)]
+fn prefetch_face(g: &FaceGeom, c: &[Crossing; 3]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let (p, q) = (g as *const FaceGeom as *const i8, c.as_ptr() as *const i8);
+        // SAFETY: prefetching has no architectural effect; the addresses lie inside `g` and `c`.
+        unsafe {
+            _mm_prefetch(p, _MM_HINT_T0);
+            _mm_prefetch(p.add(64), _MM_HINT_T0);
+            _mm_prefetch(q, _MM_HINT_T0);
         }
     }
 }
