@@ -71,9 +71,9 @@ pub fn main(args: Args) -> Result<Outcome> {
 /// builds and drops many tables of 10–200 MB (forward taps, transposes, graph parts), and with
 /// glibc's defaults each is a mapping of its own, page-faulted and zeroed by the kernel again at
 /// every allocation. Kept, the later tables reuse the pages of the dropped ones (bunny 1024²,
-/// single thread: 246,000 minor faults → 186,000, about the peak's pages, system time 0.55 s →
-/// 0.42 s). The process ends after one run, so the memory it keeps is its peak, which is
-/// unchanged (750 MB). Only the binary sets this (the library's callers keep their malloc).
+/// single thread, 5 runs each: 246,000 minor faults → 186,000, about the peak's pages; system
+/// time 0.49–0.58 s → 0.39–0.48 s). The process ends after one run, so the memory it keeps is
+/// its peak, which is unchanged (748 MB against 762 MB). Only the binary sets this (the library's callers keep their malloc).
 fn keep_freed_memory() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     // SAFETY: mallopt only changes malloc parameters; it takes the allocator's own lock.

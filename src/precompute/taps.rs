@@ -228,3 +228,25 @@ pub fn level0_texel(surf: &Surface, look: &Prepared, me: u32, start: SurfacePoin
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::{floor, round};
+
+    /// The libm-free floor and round are std's bit for bit (signed zeros, halves, the edge of
+    /// the exact-integer range), since the taps' weights must not change by a bit.
+    #[test]
+    fn floor_and_round_equal_std_bit_for_bit() {
+        let mut v = vec![0.0, -0.0, 0.5, -0.5, 1.5, -1.5, 2.5, -2.5, 0.49999999999999994, -0.49999999999999994, 1e-300, -1e-300, 1023.5, -1e-7, 4503599627370495.5, -4503599627370495.5, 4503599627370496.0, 9007199254740993.0, -9007199254740993.0, 1e300, -1e300];
+        let mut x = 0x9E37_79B9_7F4A_7C15u64;
+        for _ in 0..100_000 {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            let scale = [1.0, 1e3, 1e-3, 1e15, 4.0][(x >> 60) as usize % 5];
+            v.push(((x >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0 * scale);
+        }
+        for &a in &v {
+            assert_eq!(floor(a).to_bits(), a.floor().to_bits(), "floor({a:e})");
+            assert_eq!(round(a).to_bits(), a.round().to_bits(), "round({a:e})");
+        }
+    }
+}
