@@ -23,8 +23,67 @@ use std::sync::Mutex;
 /// rows (a multiple of 16). Depends only on `k`, never on the thread count. Every tile's GEMM
 /// packs the weights again (the `gemm` crate takes no pre-packed operand), so at deep levels,
 /// where `k` is 2304–4608, taller tiles pay for their scratch: half the repacking of 4 MB.
+/// There, full tiles are merged further, up to 32 MB ([`row_tiles`]).
 fn tile_rows(k: usize) -> usize {
     ((1usize << 21) / k.max(1)).clamp(64, 1024) / 16 * 16
+}
+
+/// Gathered rows (floats) from which a conv's full row tiles are merged: `TAPS`·256 and up
+/// (the convs of blocks 3 to 5, forward and backward), whose weights (0.6–2.4 Mi floats) every
+/// tile's GEMM packs again.
+const MERGE_FROM_K: usize = TAPS * 256;
+/// Most floats of a merged gather tile (32 MB).
+const MERGED_TILE_FLOATS: usize = 1 << 23;
+
+/// How many full [`tile_rows`] tiles make one merged tile for gathered rows of `k` floats
+/// (1 where `merge` is off, see [`CpuEngine::set_merge_tiles`]).
+fn merge_factor(k: usize, merge: bool) -> usize {
+    let rows = tile_rows(k);
+    if merge && k >= MERGE_FROM_K && rows > 64 {
+        (MERGED_TILE_FLOATS / (rows * k)).max(1)
+    } else {
+        1
+    }
+}
+
+/// The most rows a tile of [`row_tiles`] has for gathered rows of `k` floats.
+fn max_tile_rows(k: usize, merge: bool) -> usize {
+    merge_factor(k, merge) * tile_rows(k)
+}
+
+/// The row tiles of a conv pass over `n` rows of `k` gathered floats into `cols` output
+/// columns, as `(first row, rows, column blocks)`: the `⌊n / r⌋` full tiles of `r =
+/// tile_rows(k)` rows, merged [`merge_factor`] at a time, then the partial one of `n mod r`
+/// rows. Why this keeps the bits of one GEMM per `r`-row tile: the `gemm` crate's reduction
+/// over `k` is cut into blocks whose size depends only on `k` for every product over more than
+/// 64 rows (a full tile's product, merged or not, at any column-block width); only a product
+/// of at most 64 rows *and* at most 64 columns (its own block size) or of one row (its gemv)
+/// sums otherwise, and the partial tile, the only one that can be that small, keeps exactly
+/// the rows and the column blocks it has unmerged. Depends only on the shapes.
+fn row_tiles(n: usize, k: usize, cols: usize, merge: bool) -> Vec<(usize, usize, usize)> {
+    let rows = tile_rows(k);
+    let (full, rem) = (n / rows, n % rows);
+    let merge = merge_factor(k, merge);
+    let merged = full.div_ceil(merge);
+    let blocks = col_blocks(merged + usize::from(rem > 0), cols);
+    let mut out: Vec<(usize, usize, usize)> =
+        (0..merged).map(|t| (t * merge * rows, (merge * rows).min((full - t * merge) * rows), blocks)).collect();
+    if rem > 0 {
+        out.push((full * rows, rem, col_blocks(n.div_ceil(rows), cols)));
+    }
+    out
+}
+
+/// `buf` (`n × width` row-major) cut into the rows of `tiles`, in order.
+fn split_tiles<'b>(buf: &'b mut [f32], tiles: &[(usize, usize, usize)], width: usize) -> Vec<&'b mut [f32]> {
+    let mut out = Vec::with_capacity(tiles.len());
+    let mut rest = buf;
+    for &(_, m, _) in tiles {
+        let (a, b) = rest.split_at_mut(m * width);
+        out.push(a);
+        rest = b;
+    }
+    out
 }
 
 /// Largest buffer the pool keeps (16 MB: every buffer at 256², only the small deep ones at
@@ -270,6 +329,9 @@ pub struct CpuEngine<'a> {
     /// Per block (level) of the forward pass: are its conv outputs dropped in the forward and
     /// recomputed from the block's input in the backward? See [`CpuEngine::set_recompute`].
     recompute: Vec<bool>,
+    /// Are full row tiles merged where the weights are big ([`row_tiles`])? Always, but for
+    /// the test that the bits are those of the unmerged tiles.
+    merge_tiles: bool,
 }
 
 impl<'a> CpuEngine<'a> {
@@ -284,7 +346,7 @@ impl<'a> CpuEngine<'a> {
             )));
         }
         map_big_allocations(POOL_MAX_FLOATS * std::mem::size_of::<f32>());
-        let mut e = CpuEngine { net, domain, buffers: Buffers::default(), tiles: Tiles::default(), recompute: Vec::new() };
+        let mut e = CpuEngine { net, domain, buffers: Buffers::default(), tiles: Tiles::default(), recompute: Vec::new(), merge_tiles: true };
         e.recompute = (0..e.blocks().len()).map(|b| b == 0 && e.block_floats(b) > RECOMPUTE_FIRST_BLOCK_FLOATS).collect();
         Ok(e)
     }
@@ -387,8 +449,9 @@ impl<'a> CpuEngine<'a> {
             .iter()
             .filter_map(|s| match s {
                 Stage::Conv { conv, .. } => {
-                    let k = TAPS * conv.cin.max(conv.cout);
-                    Some(tile_rows(k) * k)
+                    // The forward's rows and the backward's (the largest merged tile of either).
+                    let tile = |k: usize| max_tile_rows(k, self.merge_tiles) * k;
+                    Some(tile(TAPS * conv.cin).max(tile(TAPS * conv.cout)))
                 }
                 Stage::Pool { .. } => None,
             })
@@ -487,6 +550,13 @@ impl<'a> CpuEngine<'a> {
         self.buffers.big_above = floats;
     }
 
+    /// Turn the merging of full row tiles ([`row_tiles`]) off or on (on by default). For the
+    /// test that merged tiles give the bits of unmerged ones.
+    #[doc(hidden)]
+    pub fn set_merge_tiles(&mut self, on: bool) {
+        self.merge_tiles = on;
+    }
+
     /// Every stage's output (`count × channels` of its level) up to the deepest chosen layer,
     /// in stage order: for tests and inspection.
     pub fn features(&self, rgb: &[f32]) -> Result<Vec<Vec<f32>>> {
@@ -581,13 +651,12 @@ impl<'a> CpuEngine<'a> {
         let (cin, cout) = (conv.cin, conv.cout);
         let n = self.domain.count(level);
         let k = TAPS * cin;
-        let rows = tile_rows(k);
-        let blocks = col_blocks(n.div_ceil(rows), cout);
+        let tiles = row_tiles(n, k, cout, self.merge_tiles);
         let mut y = self.buffers.take_overwritten(n * cout);
-        y.par_chunks_mut(rows * cout).enumerate().for_each_init(|| self.tiles.lend(), |tile, (ti, yc)| {
-            let m = yc.len() / cout;
+        let parts = split_tiles(&mut y, &tiles, cout);
+        parts.into_par_iter().zip(&tiles).for_each_init(|| self.tiles.lend(), |tile, (yc, &(r0, m, blocks))| {
             let a = tile.get(m * k);
-            self.domain.gather_forward(level, x, cin, ti * rows, a);
+            self.domain.gather_forward(level, x, cin, r0, a);
             for row in yc.chunks_exact_mut(cout) {
                 row.copy_from_slice(&conv.bias);
             }
@@ -607,13 +676,12 @@ impl<'a> CpuEngine<'a> {
         }
         let n = self.domain.count(level);
         let k = TAPS * cout;
-        let rows = tile_rows(k);
-        let blocks = col_blocks(n.div_ceil(rows), cin);
+        let tiles = row_tiles(n, k, cin, self.merge_tiles);
         let mut dx = self.buffers.take_overwritten(n * cin);
-        dx.par_chunks_mut(rows * cin).enumerate().for_each_init(|| self.tiles.lend(), |tile, (ti, dc)| {
-            let m = dc.len() / cin;
+        let parts = split_tiles(&mut dx, &tiles, cin);
+        parts.into_par_iter().zip(&tiles).for_each_init(|| self.tiles.lend(), |tile, (dc, &(r0, m, blocks))| {
             let b = tile.get(m * k);
-            self.domain.gather_backward(level, dz, cout, ti * rows, b);
+            self.domain.gather_backward(level, dz, cout, r0, b);
             matmul_col_blocks(m, cin, k, b, &conv.backward, dc, false, blocks);
         });
         dx
