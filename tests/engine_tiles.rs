@@ -3,7 +3,8 @@
 //! loss and the whole input gradient, on the surface and on the grid, at level sizes whose
 //! last partial tile has one row (the `gemm` crate's gemv), at most 64 rows (its small-product
 //! blocking) and none. Block 3 is 256 channels wide, so its convs gather 9·256 floats per row
-//! (the smallest that merges) over 2 to 5 full tiles of 896 rows.
+//! (the smallest that merges) over 8 or 9 full tiles of 896 rows (merging needs 8 or more, as
+//! at 1024²).
 
 mod engine_util;
 
@@ -33,8 +34,8 @@ fn assert_same_bits(net: &Network, domain: Domain, n: usize) {
 fn merged_tiles_give_the_bits_of_unmerged_ones_on_the_grid() {
     let vgg = random_vgg([8, 8, 256, 8, 8], 3);
     let net = Network::new(&vgg, &LayerSet::All, "test").unwrap();
-    // Level 2 (block 3) has w/4 × h/4 pixels: 1793 = 2·896 + 1, 2728 = 3·896 + 40, 4480 = 5·896.
-    for (w2, h2) in [(11, 163), (8, 341), (64, 70)] {
+    // Level 2 (block 3) has w/4 × h/4 pixels: 7169 = 8·896 + 1, 8104 = 9·896 + 40, 7168 = 8·896.
+    for (w2, h2) in [(67, 107), (8, 1013), (64, 112)] {
         let (w, h) = (4 * w2, 4 * h2);
         assert_same_bits(&net, Domain::Grid { width: w, height: h }, w * h);
     }
@@ -44,7 +45,7 @@ fn merged_tiles_give_the_bits_of_unmerged_ones_on_the_grid() {
 fn merged_tiles_give_the_bits_of_unmerged_ones_on_the_surface() {
     let vgg = random_vgg([8, 8, 256, 8, 8], 4);
     let net = Network::new(&vgg, &LayerSet::All, "test").unwrap();
-    for l2 in [1793, 2728] {
+    for l2 in [7169, 8104] {
         let tables = random_tables(&[4 * l2, 2 * l2, l2, 300, 60, 12], 7);
         tables.view().validate().unwrap();
         assert_same_bits(&net, Domain::Surface(tables.view()), 4 * l2);

@@ -59,17 +59,23 @@ fn max_tile_rows(k: usize, merge: bool) -> usize {
 /// 64 rows (a full tile's product, merged or not, at any column-block width); only a product
 /// of at most 64 rows *and* at most 64 columns (its own block size) or of one row (its gemv)
 /// sums otherwise, and the partial tile, the only one that can be that small, keeps exactly
-/// the rows and the column blocks it has unmerged. Depends only on the shapes.
+/// the rows and the column blocks it has unmerged. Every tile keeps the unmerged column
+/// blocks. Depends only on the shapes.
 fn row_tiles(n: usize, k: usize, cols: usize, merge: bool) -> Vec<(usize, usize, usize)> {
     let rows = tile_rows(k);
     let (full, rem) = (n / rows, n % rows);
-    let merge = merge_factor(k, merge);
+    // The column blocks of the unmerged tiles, for every tile. Merged only where that is one
+    // block (8 row tiles or more: 1024² and up): with several, every block reads the whole
+    // tile again, from L2 for an 8 MB tile's slice of 512 k-values but not for a 32 MB one's,
+    // and at 256² the merged tiles cost more than the packing they saved (one step each,
+    // `perf record` side by side: GEMM micro-kernel +3%, packing -17%).
+    let blocks = col_blocks(n.div_ceil(rows), cols);
+    let merge = if blocks == 1 { merge_factor(k, merge) } else { 1 };
     let merged = full.div_ceil(merge);
-    let blocks = col_blocks(merged + usize::from(rem > 0), cols);
     let mut out: Vec<(usize, usize, usize)> =
         (0..merged).map(|t| (t * merge * rows, (merge * rows).min((full - t * merge) * rows), blocks)).collect();
     if rem > 0 {
-        out.push((full * rows, rem, col_blocks(n.div_ceil(rows), cols)));
+        out.push((full * rows, rem, blocks));
     }
     out
 }
