@@ -142,6 +142,11 @@ fn synthesize(pre: &Path, style: &Path, weights: &Path, steps: usize, out: &Path
     o.steps = steps;
     o.milestones = vec![steps * 2 / 5, steps * 4 / 5];
     o.checkpoint_every = 0;
+    // SEAMS_STYLE_SAMPLING: how the style targets read the exemplar (synth's --style-sampling;
+    // default the product's).
+    if let Ok(v) = std::env::var("SEAMS_STYLE_SAMPLING") {
+        o.style_sampling = synth::style_sampling::StyleSampling::parse(&v).expect("SEAMS_STYLE_SAMPLING: matched, rotated or grid");
+    }
     let r = synth::run(&o).expect("synth");
     let (mesh, img, _) = surftex::measure::load_textured(out).expect("read output");
     let links = mesh.topology().links;
@@ -185,6 +190,10 @@ fn synthesize_dots(pre: &Path, style: &Path, weights: &Path, steps: usize, scale
     o.style_scale = scale;
     // DOTS_UNTIED=1: the control without border ties (synth's `--untied`).
     o.untied = env("DOTS_UNTIED", "0") == "1";
+    // DOTS_STYLE_SAMPLING: how the style targets read the exemplar (synth's --style-sampling).
+    if let Ok(v) = std::env::var("DOTS_STYLE_SAMPLING") {
+        o.style_sampling = synth::style_sampling::StyleSampling::parse(&v).expect("DOTS_STYLE_SAMPLING: matched, rotated or grid");
+    }
     let r = synth::run(&o).expect("synth");
     (out.to_path_buf(), r.seconds)
 }

@@ -88,6 +88,12 @@ pub struct Args {
     /// seam (for comparisons; on the GPU engine this keeps Adam on the device).
     #[arg(long)]
     pub untied: bool,
+    /// How the style targets read the exemplar: `matched` (default: `grid` and `rotated` mixed
+    /// by the tables' share of level-0 taps that land on a texel centre), `rotated` (through
+    /// the surface network on lattices turned against the exemplar, so its taps fall between
+    /// pixels as on a curved chart) or `grid` (the 2D network on the pixels, the reference's).
+    #[arg(long, default_value = "matched", value_parser = ["matched", "rotated", "grid"])]
+    pub style_sampling: String,
     /// Write a checkpoint every N steps (0: only at the end).
     #[arg(long, default_value_t = 50)]
     pub checkpoint_every: usize,
@@ -244,6 +250,7 @@ pub fn main(args: Args) -> Result<super::Outcome> {
     opts.style_scale = args.style_scale;
     opts.exr = args.exr;
     opts.untied = args.untied;
+    opts.style_sampling = super::style_sampling::StyleSampling::parse(&args.style_sampling).expect("clap checked the value");
     opts.resume = args.resume;
     opts.checkpoint_every = args.checkpoint_every;
     opts.content = args.content.as_deref().map(|s| super::ContentOptions {

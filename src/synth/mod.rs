@@ -34,6 +34,7 @@ pub mod plot;
 pub mod pyramid;
 pub mod transfer;
 pub mod ties;
+pub mod style_sampling;
 
 use crate::atomic;
 use crate::engine::{Content, CpuEngine, Domain, Engine, Gram, LayerSet, Loss, Network, Objective};
@@ -67,6 +68,8 @@ pub struct Options {
     /// No border ties (`--untied`; see [`ties`]): continued border texels optimized freely, and
     /// on the GPU engine the whole step on the device.
     pub untied: bool,
+    /// How the style targets read the exemplar (`--style-sampling`; [`style_sampling`]).
+    pub style_sampling: style_sampling::StyleSampling,
     /// Write a checkpoint every this many steps (and at the end); 0: only at the end.
     pub checkpoint_every: usize,
     /// Coarse-to-fine: resolutions and steps per scale (the last = the tables' own resolution);
@@ -148,6 +151,7 @@ impl Options {
             exr: false,
             resume: false,
             untied: false,
+            style_sampling: style_sampling::StyleSampling::default(),
             checkpoint_every: 50,
             plan: None,
             style_texel_size: None,
@@ -246,6 +250,27 @@ fn non_finite_loss_is_the_weights(e: Error, weights: &Path) -> Error {
 /// The style image as the 2D network's domain and input, checked against what the chosen
 /// layers need (each pooling halves it; the deepest chosen layer needs at least one pixel).
 pub fn style_targets(net: &Network, style: &Path, scale: f64) -> Result<Vec<Gram>> {
+    style_targets_with(net, style, scale, style_sampling::StyleSampling::Grid, 1.0)
+}
+
+/// [`style_targets`] with the exemplar read as `sampling` says ([`style_sampling`]); `exact`:
+/// the tables' share of level-0 taps on texel centres ([`style_sampling::exact_share`]), which
+/// `matched` weighs the 2D reading by.
+pub fn style_targets_with(net: &Network, style: &Path, scale: f64, sampling: style_sampling::StyleSampling, exact: f64) -> Result<Vec<Gram>> {
+    use style_sampling::StyleSampling as S;
+    let e = match sampling {
+        S::Grid => 1.0,
+        S::Rotated => 0.0,
+        S::Matched => exact.clamp(0.0, 1.0),
+    };
+    if e < 1.0 {
+        let img = image_io::load_style(style, scale)?;
+        let rotated = style_sampling::rotated_grams(net, &img, style)?;
+        if e <= 0.0 {
+            return Ok(rotated);
+        }
+        return Ok(style_sampling::mix(&style_targets_with(net, style, scale, S::Grid, 1.0)?, &rotated, e));
+    }
     let img = image_io::load_style(style, scale)?;
     let need = 1usize << (net.levels_needed() - 1);
     if img.width < need || img.height < need {
@@ -410,6 +435,11 @@ fn fingerprint(opts: &Options, pre: &Precompute, layers: &[String], content: Opt
     if opts.untied {
         k.str("border", "free");
     }
+    // Targets read another way are another objective (the reference's `grid` keeps its print;
+    // `matched`'s mixture is a function of the tables, which the print already names).
+    if opts.style_sampling != style_sampling::StyleSampling::Grid {
+        k.str("style_sampling", opts.style_sampling.name());
+    }
     // Style transfer: the content texels themselves (whatever their source) and the term.
     if let (Some(c), Some(texels)) = (&opts.content, content) {
         k.str("content_kind", c.source.kind());
@@ -518,7 +548,7 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
     };
     let mut targets = Vec::with_capacity(plan.len());
     for (p, &r) in pres.iter().zip(&plan.resolutions) {
-        targets.push(style_targets(&net, &opts.style, style_factor(opts, p, r, finest)?)?);
+        targets.push(style_targets_with(&net, &opts.style, style_factor(opts, p, r, finest)?, opts.style_sampling, style_sampling::exact_share(&p.tables()))?);
     }
     let pre = pres.last().expect("one scale at least");
     let content = match &opts.content {
