@@ -83,7 +83,7 @@ fn rotated_targets_are_what_the_surface_reads_of_the_exemplar() {
     let net = Network::new(&vgg, &LayerSet::All, "test").unwrap();
     let img = exemplar(200, 200);
     let grid = CpuEngine::new(&net, Domain::Grid { width: 200, height: 200 }).unwrap().grams(&img.data).unwrap();
-    let rotated = ss::rotated_grams(&net, &img, std::path::Path::new("exemplar")).unwrap();
+    let rotated = ss::rotated_grams(&net, &img).unwrap().expect("200² holds every turned lattice");
     // The exemplar on a 96² chart turned by 20° (not one of the lattices' angles), read upright
     // by a frame turned back by 20°.
     let th = 20f64.to_radians();
@@ -98,5 +98,7 @@ fn rotated_targets_are_what_the_surface_reads_of_the_exemplar() {
     eprintln!("relative Gram error: rotated {d_rot:.4e}, grid {d_grid:.4e}");
     assert!(d_rot < 0.7 * d_grid, "relative Gram error against rotated {d_rot:.4e}, against grid {d_grid:.4e}");
     // `matched` with every tap on a centre is the 2D reading exactly.
+    // An exemplar that holds no turned lattice the layers can read: None (read the 2D way).
+    assert!(ss::rotated_grams(&net, &exemplar(18, 18)).unwrap().is_none());
     assert_eq!(ss::mix(&grid, &rotated, 1.0).iter().map(|g| g.data.clone()).collect::<Vec<_>>(), grid.iter().map(|g| g.data.clone()).collect::<Vec<_>>());
 }

@@ -258,19 +258,6 @@ pub fn style_targets(net: &Network, style: &Path, scale: f64) -> Result<Vec<Gram
 /// `matched` weighs the 2D reading by.
 pub fn style_targets_with(net: &Network, style: &Path, scale: f64, sampling: style_sampling::StyleSampling, exact: f64) -> Result<Vec<Gram>> {
     use style_sampling::StyleSampling as S;
-    let e = match sampling {
-        S::Grid => 1.0,
-        S::Rotated => 0.0,
-        S::Matched => exact.clamp(0.0, 1.0),
-    };
-    if e < 1.0 {
-        let img = image_io::load_style(style, scale)?;
-        let rotated = style_sampling::rotated_grams(net, &img, style)?;
-        if e <= 0.0 {
-            return Ok(rotated);
-        }
-        return Ok(style_sampling::mix(&style_targets_with(net, style, scale, S::Grid, 1.0)?, &rotated, e));
-    }
     let img = image_io::load_style(style, scale)?;
     let need = 1usize << (net.levels_needed() - 1);
     if img.width < need || img.height < need {
@@ -282,8 +269,19 @@ pub fn style_targets_with(net: &Network, style: &Path, scale: f64, sampling: sty
             ),
         ));
     }
-    let mut engine = CpuEngine::new(net, Domain::Grid { width: img.width, height: img.height })?;
-    engine.grams(&img.data)
+    let e = match sampling {
+        S::Grid => 1.0,
+        S::Rotated => 0.0,
+        S::Matched => exact.clamp(0.0, 1.0),
+    };
+    // An exemplar too small for a turned lattice is read the 2D way (`rotated_grams`: None).
+    let rotated = if e < 1.0 { style_sampling::rotated_grams(net, &img)? } else { None };
+    let grid = || CpuEngine::new(net, Domain::Grid { width: img.width, height: img.height })?.grams(&img.data);
+    match rotated {
+        None => grid(),
+        Some(r) if e <= 0.0 => Ok(r),
+        Some(r) => Ok(style_sampling::mix(&grid()?, &r, e)),
+    }
 }
 
 /// Texels uniform in [0, 0.2] from `seed` (ChaCha8: the same on every platform).

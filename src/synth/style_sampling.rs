@@ -173,23 +173,17 @@ pub fn turned(img: &Rgb, theta: f64, lw: usize, lh: usize) -> Rgb {
 }
 
 /// The style targets of `img` read by `net` on the turned lattices: the mean of their Grams.
-pub fn rotated_grams(net: &Network, img: &Rgb, what: &std::path::Path) -> Result<Vec<Gram>> {
+/// `None` when a turned lattice would be smaller than the chosen layers need (an exemplar
+/// barely larger than that; the caller reads it the 2D way).
+pub fn rotated_grams(net: &Network, img: &Rgb) -> Result<Option<Vec<Gram>>> {
     let levels = net.levels_needed();
-    let need = 1usize << (levels - 1);
+    let need = (1usize << (levels - 1)).max(3);
     let mut sum: Vec<Gram> = Vec::new();
     for k in 0..ANGLES {
         let theta = angle(k);
         let (lw, lh) = lattice_size(img.width, img.height, theta);
-        if lw < need.max(3) || lh < need.max(3) {
-            return Err(Error::input(
-                what,
-                format!(
-                    "style image is {}x{} (after --style-scale): turned by {:.1}° (--style-sampling rotated) it keeps {lw}x{lh}, the chosen layers need at least {need}x{need} (use --style-sampling grid or a larger image)",
-                    img.width,
-                    img.height,
-                    theta.to_degrees()
-                ),
-            ));
+        if lw < need || lh < need {
+            return Ok(None);
         }
         let lattice = turned(img, theta, lw, lh);
         // In the world (y up) the image's x axis runs along (cos θ, sin θ): the frame's T.
@@ -212,5 +206,5 @@ pub fn rotated_grams(net: &Network, img: &Rgb, what: &std::path::Path) -> Result
     for g in &mut sum {
         g.data.iter_mut().for_each(|x| *x *= inv);
     }
-    Ok(sum)
+    Ok(Some(sum))
 }
