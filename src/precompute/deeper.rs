@@ -19,6 +19,24 @@ use super::trace::{Surface, SurfacePoint};
 use crate::tables::{CENTRE, TAPS};
 use glam::DVec3;
 
+/// Where a group's walks start: the surface point reached from its representative texel's
+/// point `rep` (world `rep_pos`) by walking straight toward `centroid` (the mean world position
+/// of the group's texels, taken along the tangent plane); `rep` itself where the offset
+/// vanishes or the walk stops early.
+pub fn centre_start(surf: &Surface, rep: SurfacePoint, rep_pos: DVec3, centroid: DVec3, scratch: &mut Vec<SurfacePoint>) -> SurfacePoint {
+    let n = surf.normal(rep.face);
+    let off = centroid - rep_pos;
+    let off = off - n * off.dot(n);
+    let len = off.length();
+    if !(len > 1e-12) || !len.is_finite() {
+        return rep;
+    }
+    match surf.walk(rep, off / len, len, 1, scratch) {
+        Ok(()) => scratch[0],
+        Err(_) => rep,
+    }
+}
+
 /// Samples along a deeper walk.
 pub const SAMPLES: usize = 8;
 
