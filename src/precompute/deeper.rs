@@ -1,7 +1,8 @@
 //! Deeper-level neighbourhoods (nearest) with overshoot correction.
 //!
-//! From the representative texel of each group of level l ≥ 1, the same 8 walks as at level 0
-//! with the level's texel size s_l = 2^l·s, sampled at 8 equal steps along the path. Walking
+//! From the centroid of each group of level l ≥ 1 ([`centre_start`]; in its representative
+//! texel's frame), the same 8 walks as at level 0 with the level's texel size s_l = 2^l·s,
+//! sampled at 8 equal steps along the path. Walking
 //! the samples from the far end back toward the centre, the tap is the first sample whose
 //! nearest texel belongs to a group adjacent to the centre group in the level's graph. When that
 //! is not the far end itself, the tap is an *overshoot correction* (the far end landed on a group

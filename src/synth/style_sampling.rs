@@ -23,7 +23,7 @@
 //! level-0 taps (centre excluded) that land on a texel centre (largest corner weight ≥
 //! [`EXACT`]), the targets are e·grid + (1 − e)·rotated, each reading skipped where its share
 //! is 0 (an axis-aligned flat grid has e = 1 and keeps the reference's targets exactly; spot at
-//! 128² has e = 0.025).
+//! 128² has e = 0.0006, cheburashka 0.0019).
 
 use crate::engine::{CpuEngine, Engine, Gram, Network};
 use crate::error::{Error, Result};
