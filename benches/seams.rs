@@ -25,7 +25,7 @@
 //!    DIR/<mesh>-seed<N>; `DOTS_FROM=DIR` measures such kept textures again without
 //!    synthesizing (the seeds kept of those named). Why these defaults: see docs/measures.md.
 //!    `DOTS_UNTIED=1` synthesizes without border ties (synth's `--untied`), a control;
-//!    `DOTS_STYLE_SAMPLING` (`matched`, `rotated`, `grid`; default the product's, matched) is
+//!    `DOTS_STYLE_SAMPLING` (`grid`, `matched`, `rotated`; default the product's, grid) is
 //!    synth's `--style-sampling` (`SEAMS_STYLE_SAMPLING` the same for part 1). Under
 //!    the crossed/inside split, the same split within each half of the dots by their bend
 //!    (`dots::Dot::bend`): seams lie where the surface bends, so crossed and inside are

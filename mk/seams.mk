@@ -6,8 +6,8 @@
 # DOTS_TANGENTS (the dots part's --tangents rule, default the product's: smooth) and DOTS_MESHES
 # (default spot,cheburashka; `prism` is the curved control without Gaussian curvature) pass
 # through the environment, and so do DOTS_UNTIED=1 (the control without border ties),
-# DOTS_STYLE_SAMPLING / SEAMS_STYLE_SAMPLING (synth's --style-sampling: matched, the default,
-# rotated or grid, the reference's reading of the exemplar) and, for
+# DOTS_STYLE_SAMPLING / SEAMS_STYLE_SAMPLING (synth's --style-sampling: grid, the default and
+# the reference's reading of the exemplar, matched or rotated) and, for
 # SEAMS_PARTS=painted (round dots painted onto the same tables, the measure's ground truth, no
 # synthesis, about 30 s), PAINT_RES (default 128,256), PAINT_SEEDS, PAINT_R, PAINT_PITCH.
 SEAMS_STEPS ?= 100

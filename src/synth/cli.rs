@@ -88,11 +88,11 @@ pub struct Args {
     /// seam (for comparisons; on the GPU engine this keeps Adam on the device).
     #[arg(long)]
     pub untied: bool,
-    /// How the style targets read the exemplar: `matched` (default: `grid` and `rotated` mixed
-    /// by the tables' share of level-0 taps that land on a texel centre), `rotated` (through
-    /// the surface network on lattices turned against the exemplar, so its taps fall between
-    /// pixels as on a curved chart) or `grid` (the 2D network on the pixels, the reference's).
-    #[arg(long, default_value = "matched", value_parser = ["matched", "rotated", "grid"])]
+    /// How the style targets read the exemplar: `grid` (default: the 2D network on the
+    /// pixels, the reference's), `rotated` (through the surface network on lattices turned
+    /// against the exemplar, so its taps fall between pixels as on a curved chart) or
+    /// `matched` (the two mixed by the tables' share of level-0 taps on a texel centre).
+    #[arg(long, default_value = "grid", value_parser = ["grid", "matched", "rotated"])]
     pub style_sampling: String,
     /// Write a checkpoint every N steps (0: only at the end).
     #[arg(long, default_value_t = 50)]

@@ -19,7 +19,7 @@
 //! levels' nearest taps between groups. The targets are the mean of the angles' Grams (each a
 //! mean over its own locations). `grid` keeps the 2D network's reading.
 //!
-//! `matched` (the default) mixes the two as the tables do: with e the share of the tables'
+//! `matched` mixes the two as the tables do: with e the share of the tables'
 //! level-0 taps (centre excluded) that land on a texel centre (largest corner weight ≥
 //! [`EXACT`]), the targets are e·grid + (1 − e)·rotated, each reading skipped where its share
 //! is 0 (an axis-aligned flat grid has e = 1 and keeps the reference's targets exactly; spot at
@@ -46,11 +46,13 @@ pub const EXACT: f32 = 0.999;
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum StyleSampling {
     /// Grid and rotated mixed by the tables' share of taps on texel centres (module docs).
-    #[default]
     Matched,
     /// Through the surface network on lattices turned against the exemplar (module docs).
     Rotated,
-    /// The 2D network on the exemplar's pixels (the reference's reading).
+    /// The 2D network on the exemplar's pixels (the reference's reading; the default: the
+    /// others lower the dots' excess on curved meshes but raise the seam ratio, because the
+    /// texture inside a chart gets smoother; docs/measures.md, stop 15).
+    #[default]
     Grid,
 }
 
