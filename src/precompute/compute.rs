@@ -202,24 +202,11 @@ fn deeper_levels(pyramid: &mut Pyramid, walk: &Walk, texel_position: &[DVec3], o
         texel_group.par_iter_mut().for_each(|g| *g = groups.group_of[*g as usize]);
         clock.lap(format!("level{} pooling", l + 1));
         let sl = s * 2f64.powi(l as i32 + 1);
-        // The walks start at each group's centroid (the mean position of its texels), reached
-        // from the representative texel by a walk along the offset: the representative alone
-        // sits up to half a group off the centre, and where the texel lattice turns against
-        // the frame (any curved chart) by a different amount from group to group, so taps of
-        // one length would land unevenly in the neighbours.
-        let mut centroid = vec![(DVec3::ZERO, 0u32); m];
-        for (t, &g) in texel_group.iter().enumerate() {
-            let c = &mut centroid[g as usize];
-            c.0 += texel_position[t];
-            c.1 += 1;
-        }
         let per_group: Vec<deeper::GroupTaps> = (0..m)
             .into_par_iter()
             .map_init(Vec::new, |scratch, gi| {
                 let r = rep_next[gi] as usize;
-                let (sum, n) = centroid[gi];
-                let start = deeper::centre_start(walk.surf, walk.point[r], texel_position[r], sum / n.max(1) as f64, scratch);
-                deeper::group_taps(walk.surf, walk.look, &g_next, &texel_group, gi as u32, start, &walk.frame[r], sl, scratch)
+                deeper::group_taps(walk.surf, walk.look, &g_next, &texel_group, gi as u32, walk.point[r], &walk.frame[r], sl, scratch)
             })
             .collect();
         let mut st = LevelStats { items: m as u64, taps: (m * (TAPS - 1)) as u64, graph_edges: g_next.edges() as u64, ..Default::default() };

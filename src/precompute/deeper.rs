@@ -1,8 +1,7 @@
 //! Deeper-level neighbourhoods (nearest) with overshoot correction.
 //!
-//! From the centroid of each group of level l ≥ 1 ([`centre_start`]; in its representative
-//! texel's frame), the same 8 walks as at level 0 with the level's texel size s_l = 2^l·s,
-//! sampled at 8 equal steps along the path. Walking
+//! From the representative texel of each group of level l ≥ 1, the same 8 walks as at level 0
+//! with the level's texel size s_l = 2^l·s, sampled at 8 equal steps along the path. Walking
 //! the samples from the far end back toward the centre, the tap is the first sample whose
 //! nearest texel belongs to a group adjacent to the centre group in the level's graph. When that
 //! is not the far end itself, the tap is an *overshoot correction* (the far end landed on a group
@@ -19,24 +18,6 @@ use super::taps::{mirror, tap_direction, Lookup};
 use super::trace::{Surface, SurfacePoint};
 use crate::tables::{CENTRE, TAPS};
 use glam::DVec3;
-
-/// Where a group's walks start: the surface point reached from its representative texel's
-/// point `rep` (world `rep_pos`) by walking straight toward `centroid` (the mean world position
-/// of the group's texels, taken along the tangent plane); `rep` itself where the offset
-/// vanishes or the walk stops early.
-pub fn centre_start(surf: &Surface, rep: SurfacePoint, rep_pos: DVec3, centroid: DVec3, scratch: &mut Vec<SurfacePoint>) -> SurfacePoint {
-    let n = surf.normal(rep.face);
-    let off = centroid - rep_pos;
-    let off = off - n * off.dot(n);
-    let len = off.length();
-    if !(len > 1e-12) || !len.is_finite() {
-        return rep;
-    }
-    match surf.walk(rep, off / len, len, 1, scratch) {
-        Ok(()) => scratch[0],
-        Err(_) => rep,
-    }
-}
 
 /// Samples along a deeper walk.
 pub const SAMPLES: usize = 8;
