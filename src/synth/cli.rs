@@ -90,6 +90,12 @@ pub struct Args {
     /// seam (for comparisons; on the GPU engine this keeps Adam on the device).
     #[arg(long)]
     pub untied: bool,
+    /// How the style targets read the exemplar: `grid` (default: the 2D network on the
+    /// pixels, the reference's), `rotated` (through the surface network on lattices turned
+    /// against the exemplar, so its taps fall between pixels as on a curved chart) or
+    /// `matched` (the two mixed by the tables' share of level-0 taps on a texel centre).
+    #[arg(long, default_value = "grid", value_parser = ["grid", "matched", "rotated"])]
+    pub style_sampling: String,
     /// Write a checkpoint every N steps (0: only at the end).
     #[arg(long, default_value_t = 50)]
     pub checkpoint_every: usize,
@@ -247,6 +253,7 @@ pub fn main(args: Args) -> Result<super::Outcome> {
     opts.style_scale = args.style_scale;
     opts.exr = args.exr;
     opts.untied = args.untied;
+    opts.style_sampling = super::style_sampling::StyleSampling::parse(&args.style_sampling).expect("clap checked the value");
     opts.resume = args.resume;
     opts.checkpoint_every = args.checkpoint_every;
     opts.content = args.content.as_deref().map(|s| super::ContentOptions {
