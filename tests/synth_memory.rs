@@ -122,18 +122,23 @@ fn synth_refuses_a_run_that_cannot_fit() {
     assert!(!out.exists(), "nothing is written");
 }
 
+/// The teapot's 64² tables (in a temporary directory, kept alive by the first value) and a
+/// small random network: what the soft-target tests plan over.
+fn teapot_plan_inputs() -> (tempfile::TempDir, Network, [surftex::precompute::Precompute; 1]) {
+    let tmp = tempfile::tempdir().unwrap();
+    let tables = synth_util::precompute_file(&synth_util::teapot(), 64, tmp.path());
+    let pre = surftex::precompute::Precompute::open(&tables).unwrap();
+    let net = Network::new(&random_vgg([6, 8, 8, 10, 10], 4), &LayerSet::All, "test").unwrap();
+    (tmp, net, [pre])
+}
+
 /// Without `--max-memory` synth keeps to a soft target where it can
 /// (`memory::plan_default`): a target above the default plan's estimate changes nothing, one
 /// between the all-recomputed and the default estimate recomputes blocks and fits it, one
 /// below everything falls back to the plan without it.
 #[test]
 fn the_soft_memory_target_recomputes_blocks_only_where_it_helps() {
-    let tmp = tempfile::tempdir().unwrap();
-    let tables = synth_util::precompute_file(&synth_util::teapot(), 64, tmp.path());
-    let pre = surftex::precompute::Precompute::open(&tables).unwrap();
-    let vgg = random_vgg([6, 8, 8, 10, 10], 4);
-    let net = Network::new(&vgg, &LayerSet::All, "test").unwrap();
-    let pres = [pre];
+    let (_tmp, net, pres) = teapot_plan_inputs();
     let (free, free_plan) = memory::plan(&net, &pres, None).unwrap();
     let (same, same_plan) = memory::plan_default(&net, &pres, None, Some(free.total() + 1)).unwrap();
     assert_eq!((same.total(), &same_plan), (free.total(), &free_plan));
@@ -152,12 +157,7 @@ fn the_soft_memory_target_recomputes_blocks_only_where_it_helps() {
 #[test]
 fn the_soft_memory_target_shrinks_the_lbfgs_history_only_as_far_as_needed() {
     use memory::OptimizerState::{Adam, Lbfgs};
-    let tmp = tempfile::tempdir().unwrap();
-    let tables = synth_util::precompute_file(&synth_util::teapot(), 64, tmp.path());
-    let pre = surftex::precompute::Precompute::open(&tables).unwrap();
-    let vgg = random_vgg([6, 8, 8, 10, 10], 4);
-    let net = Network::new(&vgg, &LayerSet::All, "test").unwrap();
-    let pres = [pre];
+    let (_tmp, net, pres) = teapot_plan_inputs();
     let states = |m| [Lbfgs(m)];
     let least = |m| memory::plan_for(&net, &pres, Some(0), &states(m)).unwrap().0.total();
     // Between the all-recomputed estimates with 4 and with 5 pairs: 4 is what fits.

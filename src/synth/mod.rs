@@ -277,14 +277,12 @@ fn non_finite_loss_is_the_weights(e: Error, weights: &Path) -> Error {
 /// The style image as the 2D network's domain and input, checked against what the chosen
 /// layers need (each pooling halves it; the deepest chosen layer needs at least one pixel).
 pub fn style_targets(net: &Network, style: &Path, scale: f64) -> Result<Vec<Gram>> {
-    style_targets_with(net, style, scale, style_sampling::StyleSampling::Grid, 1.0)
+    style_targets_with(net, style, scale, 1.0)
 }
 
-/// [`style_targets`] with the exemplar read as `sampling` says ([`style_sampling`]); `exact`:
-/// the tables' share of level-0 taps on texel centres ([`style_sampling::exact_share`]), which
-/// `matched` weighs the 2D reading by.
-pub fn style_targets_with(net: &Network, style: &Path, scale: f64, sampling: style_sampling::StyleSampling, exact: f64) -> Result<Vec<Gram>> {
-    use style_sampling::StyleSampling as S;
+/// [`style_targets`] with the 2D reading weighed by `grid_weight` against the rotated one
+/// ([`style_sampling`]; [`style_sampling::StyleSampling::grid_weight`]).
+pub fn style_targets_with(net: &Network, style: &Path, scale: f64, grid_weight: f64) -> Result<Vec<Gram>> {
     let img = image_io::load_style(style, scale)?;
     let need = 1usize << (net.levels_needed() - 1);
     if img.width < need || img.height < need {
@@ -296,11 +294,7 @@ pub fn style_targets_with(net: &Network, style: &Path, scale: f64, sampling: sty
             ),
         ));
     }
-    let e = match sampling {
-        S::Grid => 1.0,
-        S::Rotated => 0.0,
-        S::Matched => exact.clamp(0.0, 1.0),
-    };
+    let e = grid_weight.clamp(0.0, 1.0);
     // An exemplar too small for a turned lattice is read the 2D way (`rotated_grams`: None).
     let rotated = if e < 1.0 { style_sampling::rotated_grams(net, &img)? } else { None };
     let grid = || CpuEngine::new(net, Domain::Grid { width: img.width, height: img.height })?.grams(&img.data);
@@ -588,7 +582,7 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
     };
     let mut targets = Vec::with_capacity(plan.len());
     for (p, &r) in pres.iter().zip(&plan.resolutions) {
-        targets.push(style_targets_with(&net, &opts.style, style_factor(opts, p, r, finest)?, opts.style_sampling, style_sampling::exact_share(&p.tables()))?);
+        targets.push(style_targets_with(&net, &opts.style, style_factor(opts, p, r, finest)?, opts.style_sampling.grid_weight(&p.tables()))?);
     }
     let pre = pres.last().expect("one scale at least");
     let content = match &opts.content {

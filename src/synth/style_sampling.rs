@@ -64,6 +64,15 @@ impl StyleSampling {
             StyleSampling::Grid => "grid",
         }
     }
+    /// The weight of the 2D reading in the targets at `tables`: 1 for `grid`, 0 for `rotated`,
+    /// [`exact_share`] for `matched` (only then: it is a pass over level 0's tap weights).
+    pub fn grid_weight(self, tables: &crate::tables::SurfaceTables) -> f64 {
+        match self {
+            StyleSampling::Grid => 1.0,
+            StyleSampling::Rotated => 0.0,
+            StyleSampling::Matched => exact_share(tables),
+        }
+    }
     pub fn parse(s: &str) -> Option<StyleSampling> {
         match s {
             "matched" => Some(StyleSampling::Matched),
