@@ -249,3 +249,40 @@ fn finest_scale_milestones_are_resumable_across_a_grown_last_scale() {
     // Other milestones are another run: refused, with one line and exit status 2.
     refused(&t64, &w, &["--scales", "32,64", "--steps", "3,6", "--milestones", "2,3", "--optimizer", "adam", "--resume", "--quiet", "--out", c.to_str().unwrap()]);
 }
+
+/// The `--pyramid` preset's steps (pyramid::preset_steps): 150,40,130 wherever the plan stays
+/// within pyramid::PRESET_WORK texel-steps (every 512² table, whatever its utilization), the
+/// finest scale cut to what the cap leaves past it, never below pyramid::PRESET_MIN_FINEST.
+/// Texel counts: the bunny's unwrap (format 4) at 512², 1024², 2048².
+#[test]
+fn pyramid_preset_cuts_the_finest_scale_to_the_work_cap() {
+    use pyramid::{preset_steps, Plan, PRESET_MIN_FINEST, PRESET_STEPS, PRESET_WORK};
+    let work = |r: u32, n: usize, s: &[usize]| {
+        let share = |x: u32| (x as f64 / r as f64).powi(2);
+        n as f64 * (s[0] as f64 * share(r / 4) + s[1] as f64 * share(r / 2) + s[2] as f64)
+    };
+    // 512²: today's preset exactly, up to a fully used 512² grid.
+    assert_eq!(preset_steps(512, 185_511), PRESET_STEPS.to_vec());
+    assert_eq!(preset_steps(512, 512 * 512), PRESET_STEPS.to_vec());
+    assert_eq!(Plan::preset(512, 185_511, None).steps, vec![150, 40, 130]);
+    // The bunny at 1024²: 150,40,60 (docs/synth.md, "Coarse to fine": ~13 min on 2 Zen 3 cores).
+    assert_eq!(preset_steps(1024, 718_734), vec![150, 40, 60]);
+    assert!(work(1024, 718_734, &[150, 40, 60]) <= PRESET_WORK && work(1024, 718_734, &[150, 40, 61]) > PRESET_WORK);
+    // A 1024² table half as full: more finest steps, the same work cap (the same time).
+    let half = preset_steps(1024, 1024 * 1024 / 2);
+    assert!(half[2] > 60 && half[2] < 130, "{half:?}");
+    assert!(work(1024, 1024 * 1024 / 2, &half) <= PRESET_WORK);
+    assert!(work(1024, 1024 * 1024 / 2, &[150, 40, half[2] + 1]) > PRESET_WORK);
+    // 2048²: the cap would leave about one finest step; the floor keeps the 1024² count.
+    assert_eq!(preset_steps(2048, 2_827_070), vec![150, 40, PRESET_MIN_FINEST]);
+    // The finest steps never grow with the texel count, and only the finest scale is cut.
+    let mut last = usize::MAX;
+    for n in (0..=40).map(|i| 100_000 + i * 100_000) {
+        let s = preset_steps(1024, n);
+        assert_eq!(s[..2], PRESET_STEPS[..2]);
+        assert!(s[2] <= last && (PRESET_MIN_FINEST..=PRESET_STEPS[2]).contains(&s[2]), "{n}: {s:?}");
+        last = s[2];
+    }
+    // Explicit --pyramid --steps are kept as given.
+    assert_eq!(Plan::preset(1024, 718_734, Some(&[150, 40, 130])).steps, vec![150, 40, 130]);
+}

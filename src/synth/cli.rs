@@ -17,7 +17,8 @@ pub struct Args {
     #[arg(long, default_value = "cache/weights/vgg16-imagenet.safetensors")]
     pub weights: PathBuf,
     /// Optimization steps (in total, counting those of a resumed checkpoint); with --scales one
-    /// count per scale, comma-separated. Default 500 (--pyramid: 150,40,130).
+    /// count per scale, comma-separated. Default 500 (--pyramid: 150,40,130, the finest scale
+    /// cut on large tables: see --pyramid).
     #[arg(long)]
     pub steps: Option<String>,
     /// Adam's learning rate (halved after each of --milestones); L-BFGS: the largest texel
@@ -65,7 +66,10 @@ pub struct Args {
     #[arg(long, conflicts_with = "pyramid")]
     pub scales: Option<String>,
     /// Coarse-to-fine preset: --scales R/4,R/2,R --steps 150,40,130 --optimizer
-    /// adam,adam,lbfgs (R: the precompute's resolution).
+    /// adam,adam,lbfgs (R: the precompute's resolution), the finest scale's steps cut where the
+    /// plan would pass 5.75e7 texel-steps (steps × texels, every scale), but never below 60:
+    /// every 512² keeps 150,40,130, the bunny at 1024² (718,734 texels) gets 150,40,60 (about
+    /// 13 min on 2 Zen 3 cores). --resume --pyramid --steps 150,40,130 continues a cut run.
     #[arg(long)]
     pub pyramid: bool,
     /// Cache directory for the coarser tables of --scales/--pyramid (default: the cache the
@@ -193,13 +197,26 @@ pub fn main(args: Args) -> Result<super::Outcome> {
         None if args.scales.is_some() => return Err(Error::input("--steps", "--scales needs one step count per scale")),
         None => vec![500],
     };
+    let mut cut_note = None;
     let plan = if multi {
         // Only the header is needed here; `run` opens and verifies the file.
-        let finest = crate::precompute::Precompute::open_unverified(&args.precompute)?.header().width;
+        let pre = crate::precompute::Precompute::open_unverified(&args.precompute)?;
+        let (finest, texels) = (pre.header().width, pre.tables().levels[0].count);
         Some(match &args.scales {
             Some(r) => super::pyramid::Plan { resolutions: super::pyramid::parse_list(r, "--scales")?, steps: steps.clone() },
-            None if args.steps.is_none() => super::pyramid::Plan::preset(finest, None),
-            None => super::pyramid::Plan::preset(finest, Some(&steps)),
+            None if args.steps.is_none() => {
+                let p = super::pyramid::Plan::preset(finest, texels, None);
+                if p.steps[2] < super::pyramid::PRESET_STEPS[2] {
+                    cut_note = Some(format!(
+                        "synth: --pyramid at {finest}² ({texels} texels): {} steps, the finest scale cut from {} to keep the plan within {:.3e} texel-steps (pyramid::PRESET_WORK; --pyramid --steps sets the steps)",
+                        p.steps.iter().map(ToString::to_string).collect::<Vec<_>>().join(","),
+                        super::pyramid::PRESET_STEPS[2],
+                        super::pyramid::PRESET_WORK
+                    ));
+                }
+                p
+            }
+            None => super::pyramid::Plan::preset(finest, texels, Some(&steps)),
         })
     } else if steps.len() != 1 {
         return Err(Error::input("--steps", "several step counts need --scales"));
@@ -272,6 +289,10 @@ pub fn main(args: Args) -> Result<super::Outcome> {
     if args.quiet {
         run_with(&opts, &crate::stage::Silent)
     } else {
-        run_with(&opts, &crate::cli::Terminal::bar(BAR))
+        let t = crate::cli::Terminal::bar(BAR);
+        if let Some(n) = &cut_note {
+            crate::stage::Progress::note(&t, n);
+        }
+        run_with(&opts, &t)
     }
 }

@@ -11,6 +11,10 @@
 //! in 0.21x of the stop-13 baseline's CPU seconds, about 0.30x of a baseline re-timed beside
 //! it (docs/synth.md); the rate rule below is Adam's.
 //!
+//! Steps: [`preset_steps`] is `--pyramid`'s plan, [`PRESET_STEPS`] cut at the finest scale
+//! where the plan's work would pass [`PRESET_WORK`] (every 512² table keeps 150,40,130; the
+//! bunny at 1024² runs 150,40,60, about 13 min on 2 Zen 3 cores instead of ~24).
+//!
 //! Learning-rate rule. A single-scale run keeps the reference schedule unchanged (`--lr`,
 //! halved after each of `--milestones`, default 200,400). In a run of several scales every
 //! scale restarts Adam (fresh moments: the texels it starts from are new variables) at the full
@@ -49,6 +53,41 @@ use std::path::{Path, PathBuf};
 /// CPU s against 1.7632e6 in 418.4; starry_night 2.0807e6 in 398.0 against 2.1019e6 in 420.8).
 pub const PRESET_STEPS: [usize; 3] = [150, 40, 130];
 
+/// The most work the `--pyramid` preset plans, in texel-steps (one step of one texel, at any
+/// scale): past it the finest scale's steps are cut ([`preset_steps`]). A step costs about the
+/// same per texel at every scale (stop 24, Zen 3, 2 threads, idle: 11.2 µs per texel at 256²,
+/// 11.9 at 512², 13.7 at 1024²), so the work is the run's time up to a machine's speed; this
+/// cap keeps the bunny at 1024² (718,734 texels) to 150,40,60 steps, ≈ 774 s on those 2 cores
+/// by their idle s/step (the goal: under 15 min; 60 rather than the ~70 that would just fit,
+/// because idle runs of one step spread ±12 %), and never binds at 512² (at most 262,144
+/// texels there: 39.2M texel-steps), where the preset stays 150,40,130. The price, measured
+/// (docs/synth.md, "1024², stop 24"): the cut ends at 1.284× the uncut preset's loss (pebbles,
+/// 2.0428e6 against 1.5909e6), the finest scale's L-BFGS still falling ~7 % per 10 steps there.
+pub const PRESET_WORK: f64 = 5.75e7;
+
+/// The fewest finest-scale steps the preset cuts to: at 2048² the cap would leave the finest
+/// scale about one step (its coarser scales alone nearly fill it), and no size reaches the time
+/// goal there, so the finest scale keeps as many steps as at 1024², where they were measured.
+pub const PRESET_MIN_FINEST: usize = 60;
+
+/// The preset's steps for tables at `finest`² with `texels` level-0 texels: [`PRESET_STEPS`],
+/// the finest scale cut to what [`PRESET_WORK`] leaves after the coarser scales (at least
+/// [`PRESET_MIN_FINEST`]). A coarser scale at resolution r holds about (r / finest)² of the
+/// finest scale's texels (the bunny: 6.8 % and 25.8 % at ¼ and ½), so its steps count as that
+/// share of a finest step. Only the finest scale is cut: its L-BFGS has no schedule, so its
+/// first k steps are the same whatever its step count, and a cut run extended with
+/// `--resume --pyramid --steps 150,40,130` gives the bytes of the uncut preset (the coarser
+/// scales' steps are in the checkpoint's fingerprint, the finest's are not).
+pub fn preset_steps(finest: u32, texels: usize) -> Vec<usize> {
+    let n = texels.max(1) as f64;
+    let share = |r: u32| (r as f64 / finest.max(1) as f64).powi(2);
+    let coarse: f64 = PRESET_STEPS[0] as f64 * share(finest / 4) + PRESET_STEPS[1] as f64 * share(finest / 2);
+    let room = (PRESET_WORK / n - coarse).floor();
+    let last = PRESET_STEPS[2];
+    let cut = if room >= last as f64 { last } else { (room.max(0.0) as usize).max(PRESET_MIN_FINEST) };
+    vec![PRESET_STEPS[0], PRESET_STEPS[1], cut.min(last)]
+}
+
 /// The default `--milestones` of a run of several scales: the finest scale's rate halves after
 /// these of its own steps (the coarser scales keep the full rate). Absolute step counts, not
 /// fractions of the finest scale's steps, so the rule never depends on how many steps the
@@ -85,9 +124,10 @@ impl Plan {
         Plan { resolutions: vec![resolution], steps: vec![steps] }
     }
 
-    /// The `--pyramid` preset for tables at `finest`: finest/4, finest/2, finest.
-    pub fn preset(finest: u32, steps: Option<&[usize]>) -> Plan {
-        Plan { resolutions: vec![finest / 4, finest / 2, finest], steps: steps.map_or(PRESET_STEPS.to_vec(), <[usize]>::to_vec) }
+    /// The `--pyramid` preset for tables at `finest`² with `texels` level-0 texels: finest/4,
+    /// finest/2, finest, with `steps` or else [`preset_steps`].
+    pub fn preset(finest: u32, texels: usize, steps: Option<&[usize]>) -> Plan {
+        Plan { resolutions: vec![finest / 4, finest / 2, finest], steps: steps.map_or_else(|| preset_steps(finest, texels), <[usize]>::to_vec) }
     }
 
     pub fn len(&self) -> usize {
@@ -288,7 +328,7 @@ mod tests {
         assert_eq!((p.lr(0.1, &[0], 749), p.lr(0.1, &[0], 750)), (0.1, 0.05));
         // The preset with its default milestone: full rate but for the finest scale's last
         // 30 steps (0.05 from its step 100).
-        let q = Plan::preset(512, None);
+        let q = Plan::preset(512, 185_511, None);
         let rates: Vec<f64> = (0..q.total()).map(|s| q.lr(0.1, &FINEST_MILESTONES, s)).collect();
         assert!(rates[..190 + 100].iter().all(|&r| r == 0.1));
         assert!(rates[190 + 100..].iter().all(|&r| r == 0.05));
@@ -299,6 +339,6 @@ mod tests {
         assert!(Plan { resolutions: vec![128, 64, 256], steps: vec![5, 5, 5] }.check(256, "x").is_err());
         assert!(Plan { resolutions: vec![8, 256], steps: vec![5, 5] }.check(256, "x").is_err());
         assert!(Plan { resolutions: vec![64, 256], steps: vec![0, 5] }.check(256, "x").is_err());
-        assert_eq!(Plan::preset(512, None).resolutions, vec![128, 256, 512]);
+        assert_eq!(Plan::preset(512, 185_511, None).resolutions, vec![128, 256, 512]);
     }
 }
