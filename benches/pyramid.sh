@@ -14,6 +14,12 @@
 #                 SPEED_STEPS (3) steps each, ratios to the first.
 #   big:          bunny BIG_RES² (1024) with the pyramid preset: synth's total wall time (coarser
 #                 tables included when not cached yet) and peak RSS.
+#   bigref:       the same with the preset's uncut steps (`--pyramid --steps BIGREF_STEPS`,
+#                 150,40,130: what --pyramid ran at 1024² before stop 24 cut its finest scale):
+#                 the quality baseline of big (final loss ratio) and, after both, one render
+#                 sheet of both textures (rows: bigref, big) in OUT_DIR/compare_big/sheet.png.
+#                 Not in the default parts (it is the 25-minute run the cut avoids):
+#                 `make bench-pyramid PARTS="big bigref"`.
 #   huge:         bunny HUGE_RES² (2048): peak RSS and s/step of HUGE_STEPS (2) single-scale
 #                 steps (the finest scale of a pyramid), beside synth's up-front estimate; once
 #                 with the memory available and once under --max-memory HUGE_LIMIT (3400 MB),
@@ -37,6 +43,7 @@ styles=${STYLES:-pebbles.jpg starry_night.jpg}
 speed_res=${SPEED_RES:-256 512 1024 2048}
 speed_steps=${SPEED_STEPS:-3}
 big=${BIG_RES:-1024}
+bigref_steps=${BIGREF_STEPS:-150,40,130}
 huge=${HUGE_RES:-2048}
 huge_steps=${HUGE_STEPS:-2}
 huge_limit=${HUGE_LIMIT:-3400}
@@ -116,6 +123,11 @@ part_big() {
     tb=$(tables "$big")
     synth "big" "$tb" "$assets/styles/pebbles.jpg" --weights "$weights" --pyramid ${pyr_opt:+--optimizer "$pyr_opt"} --out "$outdir/big"
 }
+part_bigref() {
+    echo "bench-pyramid: the uncut preset ($bigref_steps) at $big²" >&2
+    tb=$(tables "$big")
+    synth "bigref" "$tb" "$assets/styles/pebbles.jpg" --weights "$weights" --pyramid --steps "$bigref_steps" ${pyr_opt:+--optimizer "$pyr_opt"} --out "$outdir/bigref"
+}
 part_huge() {
     echo "bench-pyramid: $huge², $huge_steps steps" >&2
     th=$(tables "$huge")
@@ -129,6 +141,10 @@ part_huge() {
 for part in $parts; do
     "part_$part"
 done
+if [[ $parts == *" big "* && $parts == *" bigref "* ]]; then
+    "$bin/render" --compare "$outdir/bigref" "$outdir/big" --views 4 --size 512 \
+        --out "$outdir/compare_big" > "$outdir/compare_big.json" 2>/dev/null
+fi
 
 python3 - "$log" "$outdir" "$threads" <<'PY'
 import json, sys
@@ -157,6 +173,14 @@ b = runs.get("big")
 if b:
   print(f"| bunny {b['scales'][-1]}², --pyramid ({'→'.join(map(str, b['scales']))}, {b['steps']} steps): total wall time | {b['seconds']:.0f} s ({b['seconds']/60:.1f} min) | goal 15 min | {b['seconds']/900:.2f}x |")
   print(f"| same run: peak RSS | {b['rss_mb']:.0f} MB | | |")
+  print(f"| same run: CPU seconds (user + system); per scale s/step | {b['cpu_s']:.0f} s; " + ", ".join(f"{t['resolution']}² {t['seconds_per_step']:.2f} × {t['steps']}" for t in b['per_scale']) + " | | |")
+r = runs.get("bigref")
+if r:
+  print(f"| bunny {r['scales'][-1]}², --pyramid --steps {','.join(str(t['steps']) for t in r['per_scale'])} (uncut): total wall time | {r['seconds']:.0f} s ({r['seconds']/60:.1f} min) | goal 15 min | {r['seconds']/900:.2f}x |")
+  if b:
+    print(f"| final loss at {b['scales'][-1]}²: --pyramid ({b['steps']} steps) vs uncut ({r['steps']}) | {b['final_loss']:.4e} | {r['final_loss']:.4e} | {b['final_loss']/r['final_loss']:.3f}x |")
+    print(f"| wall time, same runs | {b['seconds']:.0f} s | {r['seconds']:.0f} s | {b['seconds']/r['seconds']:.2f}x |")
+    print(f"| render sheet | {out}/compare_big/sheet.png (rows: uncut, --pyramid) | | |")
 h = runs.get("huge")
 if h:
   print(f"| bunny {h['scales'][-1]}² ({texels(h['scales'][-1])} texels): peak RSS (synth's estimate {h.get('memory_estimate_mb', 0):.0f} MB, recomputed blocks {h.get('recomputed_blocks')}) | {h['rss_mb']:.0f} MB | goal 4096 MB | {h['rss_mb']/4096:.2f}x |")
