@@ -62,7 +62,8 @@ pub fn compute_with(mesh: &Mesh, params: &Params, border_rule: texels::BorderRul
     let look = taps::Lookup { mesh, width: w, height: h, at_pixel: &tex.at_pixel, face_chart: &face_chart, texel_chart: &texel_chart };
 
     let prepared = look.prepared();
-    let walk = Walk { surf: &surf, look: &prepared, point: &tex.point, frame: &texel_frame };
+    let px_per_unit = pixels_per_unit(mesh, w, h, s);
+    let walk = Walk { surf: &surf, look: &prepared, point: &tex.point, frame: &texel_frame, px_per_unit };
     let (mut pyramid, landing) = level0(&walk, s, &mut clock);
     let origin = mesh.bounds().map(|b| b.0).unwrap_or(DVec3::ZERO);
     deeper_levels(&mut pyramid, &walk, &texel_position, origin, s, params.levels, &mut clock);
@@ -101,6 +102,20 @@ struct Walk<'a> {
     look: &'a taps::Prepared,
     point: &'a [SurfacePoint],
     frame: &'a [[DVec3; 3]],
+    /// Per face, pixels per world unit (1 / its texel size sqrt(world area / pixel area); 1/s
+    /// for a face without both areas): the deeper taps' footprint sides in pixels.
+    px_per_unit: Vec<f64>,
+}
+
+/// [`Walk::px_per_unit`] of every face of `mesh` in a W×H image, `s` the level-0 texel size.
+fn pixels_per_unit(mesh: &Mesh, w: u32, h: u32, s: f64) -> Vec<f64> {
+    (0..mesh.triangles.len())
+        .map(|f| {
+            let [a, b, c] = texels::pixel_corners(mesh, f, w, h);
+            let r = (0.5 * (b - a).perp_dot(c - a).abs() / mesh.face_area(f)).sqrt();
+            if r.is_finite() && r > 0.0 { r } else { 1.0 / s }
+        })
+        .collect()
 }
 
 /// The levels built so far, one entry per level in each list (poolings: one between each two).
@@ -189,6 +204,7 @@ fn level0(walk: &Walk, s: f64, clock: &mut Clock) -> (Pyramid, Vec<[f32; 3]>) {
 /// components) and tapped from its groups' representatives ([`deeper::group_taps`]: nearest
 /// taps, overshoot correction).
 fn deeper_levels(pyramid: &mut Pyramid, walk: &Walk, texel_position: &[DVec3], origin: DVec3, s: f64, levels: usize, clock: &mut Clock) {
+    let px_per_unit = &walk.px_per_unit;
     let n = walk.point.len();
     let Pyramid { levels: tables, poolings, graphs, representative, stats, texel_size } = pyramid;
     let mut texel_group: Vec<u32> = (0..n as u32).collect();
@@ -203,24 +219,49 @@ fn deeper_levels(pyramid: &mut Pyramid, walk: &Walk, texel_position: &[DVec3], o
         texel_group.par_iter_mut().for_each(|g| *g = groups.group_of[*g as usize]);
         clock.lap(format!("level{} pooling", l + 1));
         let sl = s * 2f64.powi(l as i32 + 1);
+        // The walks start at each group's centroid (the mean position of its texels), reached
+        // from the representative texel by a walk along the offset: the representative alone
+        // sits up to half a group off the centre, and where the texel lattice turns against
+        // the frame (any curved chart) by a different amount from group to group, so taps of
+        // one length would land unevenly in the neighbours. (Summed in texel order: the same
+        // bits whatever the thread count.)
+        let mut centroid = vec![(DVec3::ZERO, 0u32); m];
+        for (t, &g) in texel_group.iter().enumerate() {
+            let c = &mut centroid[g as usize];
+            c.0 += texel_position[t];
+            c.1 += 1;
+        }
         let per_group: Vec<deeper::GroupTaps> = (0..m)
             .into_par_iter()
-            .map_init(Vec::new, |scratch, gi| {
+            .map_init(|| (Vec::new(), Vec::new()), |(scratch, area), gi| {
                 let r = rep_next[gi] as usize;
-                deeper::group_taps(walk.surf, walk.look, &g_next, &texel_group, gi as u32, walk.point[r], &walk.frame[r], sl, scratch)
+                let (sum, count) = centroid[gi];
+                let start = deeper::centre_start(walk.surf, walk.point[r], texel_position[r], sum / count.max(1) as f64, scratch);
+                deeper::group_taps(walk.surf, walk.look, &g_next, &texel_group, px_per_unit, gi as u32, start, &walk.frame[r], sl, scratch, area)
             })
             .collect();
         let mut st = LevelStats { items: m as u64, taps: (m * (TAPS - 1)) as u64, graph_edges: g_next.edges() as u64, ..Default::default() };
-        let mut idx = Vec::with_capacity(m * TAPS);
+        // One corner per tap (nearest, no weights: the format's old deeper levels) when no tap
+        // of the level reads more than one group, else the most any tap reads.
+        let corners = per_group.iter().map(|gt| gt.kept).max().unwrap_or(1);
+        let mut idx = Vec::with_capacity(m * TAPS * corners);
+        let mut wt = Vec::with_capacity(if corners > 1 { m * TAPS * corners } else { 0 });
         for gt in &per_group {
-            idx.extend_from_slice(&gt.index);
+            for tap in &gt.taps {
+                for &(g, w) in &tap[..corners] {
+                    idx.push(g);
+                    if corners > 1 {
+                        wt.push(w);
+                    }
+                }
+            }
             st.failed += gt.failed as u64;
             st.mirrored += gt.mirrored as u64;
             st.centred += gt.centred as u64;
             st.corrected += gt.corrected as u64;
             st.extended += gt.extended as u64;
         }
-        tables.push(LevelOwned::from_forward(m, 1, idx, None));
+        tables.push(LevelOwned::from_forward(m, corners, idx, (corners > 1).then_some(wt)));
         poolings.push(PoolingOwned { offsets: groups.offsets, members: groups.members, group_of: groups.group_of });
         graphs.push(g_next);
         representative.push(rep_next);
