@@ -252,9 +252,16 @@ fn binary_writes_one_cache_entry_reuses_it_and_inspect_reads_it() {
     assert!(err.contains("corrupt.stp"), "{err}");
     // A non-zero byte in the gap before the payload, which neither hash covers: refused by
     // the summary too (issue 15 item 9), one line naming the file and the byte.
+    // (An odd number of sections leaves the gap: 15 + 9·L, one more per weighted deeper level,
+    // so the flat grid's tables, whose deeper levels are all nearest, at 4 levels: 51.)
+    let grid_obj = tmp.path().join("grid.obj");
+    write_obj(&grid_obj, &shapes::grid(4, 1.0));
+    let (code, out, err) = run(env!("CARGO_BIN_EXE_precompute"), &[grid_obj.to_str().unwrap(), "--resolution", "32", "--levels", "4", "--tangents", "direction:1,0,0", "--cache-dir", args[6]]);
+    assert_eq!(code, 0, "{err}");
+    let path: PathBuf = serde_json::from_str::<serde_json::Value>(&out).unwrap()["path"].as_str().unwrap().into();
     let f = Precompute::open(&path).unwrap();
     let table_end = f.header().header_bytes as usize;
-    assert!(table_end % 64 != 0, "51 sections leave a gap before the payload");
+    assert!(table_end % 64 != 0, "{} sections leave no gap before the payload", f.header().sections);
     let mut b = std::fs::read(&path).unwrap();
     b[table_end + 1] = 7;
     std::fs::write(&corrupt, b).unwrap();
