@@ -1,6 +1,7 @@
-//! Deeper levels' 3×3 neighbourhoods (docs/precompute-format.md, "Deeper levels"): walks from
-//! the group's centroid, each tap reading the groups under one level cell's footprint at its
-//! landing point, area-weighted.
+//! Deeper levels' 3×3 neighbourhoods read by area (`precompute --deeper-taps area`,
+//! docs/precompute-format.md, "Deeper levels"): walks from the group's centroid, each tap
+//! reading the groups under one level cell's footprint at its landing point, area-weighted.
+//! The default (nearest) stays format 3's taps: one group per tap.
 //!
 //! - On the axis-aligned flat grid (frame along the texel lattice, groups the 2^l blocks) every
 //!   footprint covers exactly one group: the levels stay nearest (one corner, no weights), the
@@ -13,11 +14,12 @@
 
 use glam::DVec3;
 use surftex::precompute::taps::tap_direction;
-use surftex::precompute::{self, file, shapes, Computed, Params, TangentRule};
+use surftex::precompute::texels::BorderRule;
+use surftex::precompute::{self, file, shapes, Computed, DeeperTaps, Params, TangentRule};
 use surftex::tables::{CENTRE, TAPS};
 
-fn grid_tables(res: u32, levels: usize, tangents: TangentRule) -> Computed {
-    precompute::compute(&shapes::grid(8, 1.0), &Params { width: res, height: res, levels, tangents }).unwrap()
+fn grid_tables(res: u32, levels: usize, tangents: TangentRule, deeper: DeeperTaps) -> Computed {
+    precompute::compute_deeper(&shapes::grid(8, 1.0), &Params { width: res, height: res, levels, tangents }, BorderRule::Continue, deeper).unwrap()
 }
 
 /// Each level-l group's texels and the mean of their positions, for l = 0 … L−1.
@@ -43,7 +45,8 @@ fn group_centroids(c: &Computed) -> Vec<(Vec<u32>, Vec<DVec3>)> {
 #[test]
 fn deeper_taps_on_the_aligned_flat_grid_are_nearest() {
     for tangents in [TangentRule::Paper, TangentRule::Direction([1.0, 0.0, 0.0])] {
-        let c = grid_tables(64, 5, tangents);
+        let c = grid_tables(64, 5, tangents, DeeperTaps::Area);
+        assert_eq!(c.tables, grid_tables(64, 5, tangents, DeeperTaps::Nearest).tables, "{tangents:?}: area reads as nearest");
         for (l, lv) in c.tables.levels.iter().enumerate().skip(1) {
             assert_eq!(lv.corners, 1, "{tangents:?} level {l}: one group per tap");
             assert!(lv.tap_weight.is_none(), "{tangents:?} level {l}: no weights");
@@ -56,7 +59,11 @@ fn deeper_taps_read_the_groups_bilinearly_where_the_frame_turns() {
     let (res, levels) = (64u32, 4usize);
     for deg in [20.0f64, 36.87] {
         let a = deg.to_radians();
-        let c = grid_tables(res, levels, TangentRule::Direction([a.cos(), a.sin(), 0.0]));
+        let turned = TangentRule::Direction([a.cos(), a.sin(), 0.0]);
+        // The default keeps one group per tap.
+        let nearest = grid_tables(res, levels, turned, DeeperTaps::Nearest);
+        assert!(nearest.tables.levels.iter().skip(1).all(|lv| lv.corners == 1 && lv.tap_weight.is_none()), "{deg}°: nearest");
+        let c = grid_tables(res, levels, turned, DeeperTaps::Area);
         let groups = group_centroids(&c);
         let t = &c.tables;
         let s0 = c.texel_size[0];
@@ -105,7 +112,7 @@ fn weighted_deeper_taps_are_the_same_bytes_whatever_the_thread_count() {
     let p = Params { width: 96, height: 96, levels: 4, tangents: TangentRule::default() };
     let run = |threads: usize, name: &str| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        let c = pool.install(|| precompute::compute(&mesh, &p)).unwrap();
+        let c = pool.install(|| precompute::compute_deeper(&mesh, &p, BorderRule::Continue, DeeperTaps::Area)).unwrap();
         assert!(c.tables.levels[1].corners > 1, "level 1 is weighted");
         c.tables.view().validate().unwrap();
         let path = tmp.path().join(name);

@@ -27,6 +27,12 @@ pub fn compute(mesh: &Mesh, params: &Params) -> Result<Computed> {
 /// [`compute()`] with a chosen border-texel rule ([`texels::BorderRule::Clamp`] reproduces format
 /// version 2's placement, without a gutter: for measuring the old rule beside the new one).
 pub fn compute_with(mesh: &Mesh, params: &Params, border_rule: texels::BorderRule) -> Result<Computed> {
+    compute_deeper(mesh, params, border_rule, deeper::DeeperTaps::default())
+}
+
+/// [`compute_with`] with a chosen deeper-tap reading ([`deeper::DeeperTaps::Area`]:
+/// `precompute --deeper-taps area`).
+pub fn compute_deeper(mesh: &Mesh, params: &Params, border_rule: texels::BorderRule, deeper_taps: deeper::DeeperTaps) -> Result<Computed> {
     let (w, h) = (params.width, params.height);
     if !mesh.has_uvs() {
         return Err(Error::Internal("precompute needs a mesh with UVs".into()));
@@ -66,7 +72,7 @@ pub fn compute_with(mesh: &Mesh, params: &Params, border_rule: texels::BorderRul
     let walk = Walk { surf: &surf, look: &prepared, point: &tex.point, frame: &texel_frame, px_per_unit };
     let (mut pyramid, landing) = level0(&walk, s, &mut clock);
     let origin = mesh.bounds().map(|b| b.0).unwrap_or(DVec3::ZERO);
-    deeper_levels(&mut pyramid, &walk, &texel_position, origin, s, params.levels, &mut clock);
+    deeper_levels(&mut pyramid, &walk, &texel_position, origin, s, params.levels, deeper_taps, &mut clock);
     let Pyramid { levels, poolings, graphs, representative, stats, texel_size } = pyramid;
 
     let gutter = match border_rule {
@@ -91,6 +97,7 @@ pub fn compute_with(mesh: &Mesh, params: &Params, border_rule: texels::BorderRul
         border,
         gutter,
         timings: clock.1,
+        deeper_taps,
         tangent_report,
     })
 }
@@ -203,7 +210,8 @@ fn level0(walk: &Walk, s: f64, clock: &mut Clock) -> (Pyramid, Vec<[f32; 3]>) {
 /// Levels 1 … `levels` − 1, each pooled from the one above (voxels of cell 2^l·s × connected
 /// components) and tapped from its groups' representatives ([`deeper::group_taps`]: nearest
 /// taps, overshoot correction).
-fn deeper_levels(pyramid: &mut Pyramid, walk: &Walk, texel_position: &[DVec3], origin: DVec3, s: f64, levels: usize, clock: &mut Clock) {
+#[allow(clippy::too_many_arguments)]
+fn deeper_levels(pyramid: &mut Pyramid, walk: &Walk, texel_position: &[DVec3], origin: DVec3, s: f64, levels: usize, reading: deeper::DeeperTaps, clock: &mut Clock) {
     let px_per_unit = &walk.px_per_unit;
     let n = walk.point.len();
     let Pyramid { levels: tables, poolings, graphs, representative, stats, texel_size } = pyramid;
@@ -219,14 +227,15 @@ fn deeper_levels(pyramid: &mut Pyramid, walk: &Walk, texel_position: &[DVec3], o
         texel_group.par_iter_mut().for_each(|g| *g = groups.group_of[*g as usize]);
         clock.lap(format!("level{} pooling", l + 1));
         let sl = s * 2f64.powi(l as i32 + 1);
-        // The walks start at each group's centroid (the mean position of its texels), reached
+        // Area reading: the walks start at each group's centroid (the mean position of its texels), reached
         // from the representative texel by a walk along the offset: the representative alone
         // sits up to half a group off the centre, and where the texel lattice turns against
         // the frame (any curved chart) by a different amount from group to group, so taps of
         // one length would land unevenly in the neighbours. (Summed in texel order: the same
         // bits whatever the thread count.)
-        let mut centroid = vec![(DVec3::ZERO, 0u32); m];
-        for (t, &g) in texel_group.iter().enumerate() {
+        let area = reading == deeper::DeeperTaps::Area;
+        let mut centroid = vec![(DVec3::ZERO, 0u32); if area { m } else { 0 }];
+        for (t, &g) in texel_group.iter().enumerate().filter(|_| area) {
             let c = &mut centroid[g as usize];
             c.0 += texel_position[t];
             c.1 += 1;
@@ -235,9 +244,11 @@ fn deeper_levels(pyramid: &mut Pyramid, walk: &Walk, texel_position: &[DVec3], o
             .into_par_iter()
             .map_init(|| (Vec::new(), Vec::new()), |(scratch, area), gi| {
                 let r = rep_next[gi] as usize;
-                let (sum, count) = centroid[gi];
-                let start = deeper::centre_start(walk.surf, walk.point[r], texel_position[r], sum / count.max(1) as f64, scratch);
-                deeper::group_taps(walk.surf, walk.look, &g_next, &texel_group, px_per_unit, gi as u32, start, &walk.frame[r], sl, scratch, area)
+                let start = match centroid.get(gi) {
+                    Some(&(sum, count)) => deeper::centre_start(walk.surf, walk.point[r], texel_position[r], sum / count.max(1) as f64, scratch),
+                    None => walk.point[r],
+                };
+                deeper::group_taps(walk.surf, walk.look, &g_next, &texel_group, px_per_unit, gi as u32, start, &walk.frame[r], sl, reading, scratch, area)
             })
             .collect();
         let mut st = LevelStats { items: m as u64, taps: (m * (TAPS - 1)) as u64, graph_edges: g_next.edges() as u64, ..Default::default() };

@@ -1,6 +1,10 @@
-//! Deeper-level neighbourhoods (area-weighted) with overshoot correction.
+//! Deeper-level neighbourhoods with overshoot correction: nearest (the default, [`DeeperTaps`])
+//! or area-weighted (`--deeper-taps area`, below).
 //!
-//! Each group of level l ≥ 1 walks from its *centroid* (the mean position of its texels,
+//! **Nearest** (format version 3's taps): each group walks from its representative texel's
+//! point, and each tap is the landing group below, alone.
+//!
+//! **Area.** Each group of level l ≥ 1 walks from its *centroid* (the mean position of its texels,
 //! reached from its representative texel by a short walk along the tangent plane; the
 //! representative alone sits up to half a group off the centre, by an amount that varies from
 //! group to group wherever the texel lattice turns against the frame) the same 8 walks as at
@@ -37,6 +41,34 @@ use glam::DVec3;
 
 /// Samples along a deeper walk.
 pub const SAMPLES: usize = 8;
+
+/// How deeper taps start and read their groups (`precompute --deeper-taps`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum DeeperTaps {
+    /// Version 3's rule, the default: walks from the representative texel, each tap the
+    /// landing group alone (one corner, no weights).
+    #[default]
+    Nearest,
+    /// Walks from the group's centroid, each tap the groups under one level cell's footprint
+    /// at the landing point, area-weighted (the module docs).
+    Area,
+}
+
+impl DeeperTaps {
+    pub fn name(self) -> &'static str {
+        match self {
+            DeeperTaps::Nearest => "nearest",
+            DeeperTaps::Area => "area",
+        }
+    }
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "nearest" => Some(DeeperTaps::Nearest),
+            "area" => Some(DeeperTaps::Area),
+            _ => None,
+        }
+    }
+}
 
 /// Most groups one deeper tap reads (the largest shares of its footprint).
 pub const GROUPS: usize = 4;
@@ -107,8 +139,8 @@ fn read(look: &Prepared, graph: &Graph, texel_group: &[u32], me: u32, p: Surface
 }
 
 #[allow(clippy::too_many_arguments)]
-/// The taps of group `me` walked from `start` in `frame` with the level's texel size `s`;
-/// `px_per_unit[f]` is face f's pixels per world unit (footprint sides in pixels).
+/// The taps of group `me` walked from `start` in `frame` with the level's texel size `s`, read
+/// by `reading`; `px_per_unit[f]` is face f's pixels per world unit (footprint sides in pixels).
 pub fn group_taps(
     surf: &Surface,
     look: &Prepared,
@@ -119,6 +151,7 @@ pub fn group_taps(
     start: SurfacePoint,
     frame: &[DVec3; 3],
     s: f64,
+    reading: DeeperTaps,
     scratch: &mut Vec<SurfacePoint>,
     area: &mut Vec<(u32, f64)>,
 ) -> GroupTaps {
@@ -158,10 +191,17 @@ pub fn group_taps(
             }
         }
     }
-    let mut reading = [None::<Reading>; TAPS];
+    let mut taps = [None::<Reading>; TAPS];
     for k in 0..TAPS {
         if let Some((p, h)) = found[k] {
-            reading[k] = Some(read(look, graph, texel_group, me, p, s * px_per_unit[p.face as usize], h, area));
+            taps[k] = Some(match reading {
+                DeeperTaps::Nearest => {
+                    let mut one = [(me, 0.0f32); GROUPS];
+                    one[0] = (h, 1.0);
+                    one
+                }
+                DeeperTaps::Area => read(look, graph, texel_group, me, p, s * px_per_unit[p.face as usize], h, area),
+            });
         }
     }
     let mut centre = [(me, 0.0f32); GROUPS];
@@ -171,7 +211,7 @@ pub fn group_taps(
         if k == CENTRE {
             continue;
         }
-        match (reading[k], reading[mirror(k)]) {
+        match (taps[k], taps[mirror(k)]) {
             (Some(r), _) => out.taps[k] = r,
             (None, Some(r)) => {
                 out.failed += 1;

@@ -98,7 +98,7 @@ pub fn meta_json(key: &str, upstream: &str, params: &Params, c: &Computed) -> se
         "tap_direction": "dx*T - dy*B, taps row-major over (dy, dx) in {-1,0,1}^2, centre 4",
         "failed_tap_replacement": "mirrored tap (8 - k) if it succeeded, else the centre",
         "deeper_samples": crate::precompute::deeper::SAMPLES,
-        "deeper_reading": "area: walks from the group centroid, groups under one level cell's footprint at the landing point, area-weighted",
+        "deeper_reading": c.deeper_taps.name(),
         "deeper_groups": crate::precompute::deeper::GROUPS,
         "deeper_min_share": crate::precompute::deeper::MIN_SHARE,
         "stats_fields": LevelStats::FIELDS,
