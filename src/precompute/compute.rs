@@ -208,8 +208,9 @@ fn level0(walk: &Walk, s: f64, clock: &mut Clock) -> (Pyramid, Vec<[f32; 3]>) {
 }
 
 /// Levels 1 … `levels` − 1, each pooled from the one above (voxels of cell 2^l·s × connected
-/// components) and tapped from its groups' representatives ([`deeper::group_taps`]: nearest
-/// taps, overshoot correction).
+/// components) and tapped from its groups' representatives, or with [`deeper::DeeperTaps::Area`]
+/// from their centroids ([`deeper::group_taps`]: nearest or area-weighted taps, overshoot
+/// correction).
 #[allow(clippy::too_many_arguments)]
 fn deeper_levels(pyramid: &mut Pyramid, walk: &Walk, texel_position: &[DVec3], origin: DVec3, s: f64, levels: usize, reading: deeper::DeeperTaps, clock: &mut Clock) {
     let px_per_unit = &walk.px_per_unit;
