@@ -206,6 +206,19 @@ fn binary_writes_one_cache_entry_reuses_it_and_inspect_reads_it() {
     let (_, out3, _) = run(env!("CARGO_BIN_EXE_precompute"), &[args[0], "--resolution", "40", "--levels", "4", "--cache-dir", args[6]]);
     let v3: serde_json::Value = serde_json::from_str(&out3).unwrap();
     assert_ne!(v3["key"], v["key"]);
+    // Area-weighted deeper taps: another entry, said in `meta`, weighted deeper levels (the
+    // default's are nearest: one corner, no weights).
+    let (code, out4, err4) = run(env!("CARGO_BIN_EXE_precompute"), &[&args[..], &["--deeper-taps", "area"]].concat());
+    assert_eq!(code, 0, "{err4}");
+    let v4: serde_json::Value = serde_json::from_str(&out4).unwrap();
+    assert_ne!(v4["key"], v["key"]);
+    let (near, area) = (Precompute::open(&path).unwrap(), Precompute::open(Path::new(v4["path"].as_str().unwrap())).unwrap());
+    assert_eq!((near.meta()["deeper_reading"].as_str(), area.meta()["deeper_reading"].as_str()), (Some("nearest"), Some("area")));
+    assert!(near.tables().levels[1..].iter().all(|lv| lv.corners == 1 && lv.tap_weight.is_none()));
+    assert!(area.tables().levels[1..].iter().any(|lv| lv.corners > 1 && lv.tap_weight.is_some()));
+    let (code, _, err) = run(env!("CARGO_BIN_EXE_precompute"), &[args[0], "--deeper-taps", "bilinear", "--cache-dir", args[6]]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("nearest or area"), "{err}");
 
     // inspect: summary, verify, export, pictures.
     let p = path.to_str().unwrap();
