@@ -123,15 +123,9 @@ fn unwrapped_before(assets: &Path, name: &str, res: u32) -> Mesh {
     surftex::mesh::load(&obj).expect("load unwrapped mesh")
 }
 
-/// `DEEPER_TAPS` (nearest, the default, or area): precompute's `--deeper-taps` for the tables
-/// the seams and dots parts synthesize on.
-fn deeper_taps() -> precompute::DeeperTaps {
-    precompute::DeeperTaps::parse(&env("DEEPER_TAPS", "nearest")).expect("DEEPER_TAPS: nearest or area")
-}
-
 fn tables_with(mesh: &Mesh, res: u32, rule: BorderRule, tangents: TangentRule, dest: &Path) -> PathBuf {
     let params = Params { width: res, height: res, levels: 6, tangents };
-    let c = precompute::compute_deeper(mesh, &params, rule, deeper_taps()).expect("precompute");
+    let c = precompute::compute_with(mesh, &params, rule).expect("precompute");
     file::write(dest, "bench", "bench", &params, &c).expect("write tables")
 }
 
@@ -274,7 +268,7 @@ fn main() {
     let w = work.path();
     let started = Instant::now();
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
-    println!("seams benchmark: {res}², {steps} steps (style {}, tangents {}, deeper taps {}, old column: {}), dots {dot_steps} steps; load average {}", style.display(), seam_tangents.name(), deeper_taps().name(), if stop11 { "stop 11 (unwrap format 3, paper tangents)" } else { "old border rule" }, load.split(' ').take(3).collect::<Vec<_>>().join(" "));
+    println!("seams benchmark: {res}², {steps} steps (style {}, tangents {}, old column: {}), dots {dot_steps} steps; load average {}", style.display(), seam_tangents.name(), if stop11 { "stop 11 (unwrap format 3, paper tangents)" } else { "old border rule" }, load.split(' ').take(3).collect::<Vec<_>>().join(" "));
 
     // 1. Seam ratio per mesh.
     println!("{:<16} {:>7} {:>7} | {:>9} {:>9} {:>9} | {:>9} {:>9} {:>9} | {:>9} {:>9} | goal", "mesh", "charts", "seams", "old", "new", "2D atlas", "old mip1", "new mip1", "2D mip1", "old uv-off", "new uv-off");
@@ -493,7 +487,7 @@ fn main() {
             let dir = w.join("dots-exemplar");
             std::fs::create_dir_all(&dir).unwrap();
             let params = Params { width: img.width as u32, height: img.height as u32, levels: 1, tangents: TangentRule::default() };
-            let c = precompute::compute_deeper(&precompute::shapes::grid(32, 1.0), &params, BorderRule::Continue, deeper_taps()).expect("precompute");
+            let c = precompute::compute_with(&precompute::shapes::grid(32, 1.0), &params, BorderRule::Continue).expect("precompute");
             let t = file::write(&dir.join("tables.stp"), "bench", "bench", &params, &c).expect("write tables");
             let m = dots::of_texture(&Precompute::open(&t).unwrap(), &img).unwrap();
             println!("      the exemplar itself on the flat grid at 1 pixel per texel: {} dots, median aspect {:.3} ({:.3}..{:.3}), mean radius {:.2}, radius cv {:.3}", m.dots, m.median_aspect, m.aspect_ci[0], m.aspect_ci[1], m.mean_radius, m.radius_cv);

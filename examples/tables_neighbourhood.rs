@@ -65,28 +65,14 @@ fn main() {
             .collect();
         println!("  read by {} slots (pixel:tap): {}", back.len(), readers.join(" "));
 
-        // Deeper levels: follow the pooling groups; each group's taps read other groups (one
-        // per tap where the level is nearest, else up to `corners` weighted groups).
+        // Deeper levels: follow the pooling groups; each group's taps are other groups (nearest).
         let mut item = texel;
         for (l, pooling) in tables.poolings.iter().enumerate() {
             let level = &tables.levels[l + 1];
             item = pooling.group_of[item as usize];
             let members = pooling.offsets[item as usize + 1] - pooling.offsets[item as usize];
             let representative = file.get::<u32>(&format!("level{}_representative", l + 1))?[item as usize];
-            let per = TAPS * level.corners;
-            let taps: Vec<String> = (0..TAPS)
-                .map(|tap| {
-                    let base = item as usize * per + tap * level.corners;
-                    let read: Vec<String> = (base..base + level.corners)
-                        .filter(|&s| level.tap_weight.map_or(true, |w| w[s] > 0.0))
-                        .map(|s| match level.tap_weight {
-                            Some(w) => format!("{}×{:.3}", level.tap_index[s], w[s]),
-                            None => level.tap_index[s].to_string(),
-                        })
-                        .collect();
-                    read.join("+")
-                })
-                .collect();
+            let taps = &level.tap_index[item as usize * TAPS..][..TAPS];
             println!(
                 "  level {} group {item}: {members} level-{l} items, represented by texel {:?}; taps {:?}",
                 l + 1,

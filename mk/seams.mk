@@ -5,8 +5,7 @@
 # dots part (generated dense dot exemplar, 128², style scale 1, 200 steps, seeds 0,1,2 pooled, three meshes: 9 syntheses of 40–60 CPU s, about 7 CPU-minutes; 35–45 min wall at load 20) alone with SEAMS_PARTS=dots; 100 steps is where the seam ratio has mostly settled (fandisk, tied: 1.125 at 60, 1.121 at 120, 1.116 at 200 steps, UV-offset placement) within a run that fits a shared 2-core machine; the figures are in README.md.
 # DOTS_TANGENTS (the dots part's --tangents rule, default the product's: smooth) and DOTS_MESHES
 # (default spot,cheburashka; `prism` is the curved control without Gaussian curvature) pass
-# through the environment, and so do DEEPER_TAPS (precompute's --deeper-taps for both parts'
-# tables: nearest, the default, or area), DOTS_UNTIED=1 (the control without border ties),
+# through the environment, and so do DOTS_UNTIED=1 (the control without border ties),
 # DOTS_STYLE_SAMPLING / SEAMS_STYLE_SAMPLING (synth's --style-sampling: grid, the default and
 # the reference's reading of the exemplar, matched or rotated) and, for
 # SEAMS_PARTS=painted (round dots painted onto the same tables, the measure's ground truth, no

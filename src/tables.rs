@@ -9,9 +9,7 @@
 //!   centre. dx runs along the tangent T, dy along the bitangent B (image rows go down, so the
 //!   2D network's row offset dy corresponds to +B when the UV v axis points up; see precompute).
 //! - Level 0 taps are bilinear: [`CORNERS`] (index, weight) pairs per tap. Unused corners have
-//!   weight 0 (their index is the centre texel). Deeper levels read the groups under a
-//!   footprint, area-weighted (`corners` up to 4, with weights), or one group per tap where no
-//!   tap of the level reads more (`corners` 1, no weights: nearest).
+//!   weight 0 (their index is the centre texel). Deeper levels are nearest: one index per tap.
 //! - Failed taps are already replaced in the table (mirrored tap, else the centre), so the
 //!   engines never see an invalid index.
 //! - Backward tables are the exact transpose of the forward ones: for each source item, the
@@ -35,8 +33,7 @@ pub const CORNERS: usize = 4;
 pub struct Level<'a> {
     /// Items at this level (used texels at level 0, pooling groups deeper).
     pub count: usize,
-    /// Corners per tap: [`CORNERS`] at level 0 (bilinear); deeper, 1 (nearest) to 4
-    /// (area-weighted groups).
+    /// Corners per tap: [`CORNERS`] at level 0 (bilinear), 1 deeper (nearest).
     pub corners: usize,
     /// `count * TAPS * corners` indices into this level's items.
     pub tap_index: &'a [u32],

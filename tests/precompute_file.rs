@@ -206,19 +206,6 @@ fn binary_writes_one_cache_entry_reuses_it_and_inspect_reads_it() {
     let (_, out3, _) = run(env!("CARGO_BIN_EXE_precompute"), &[args[0], "--resolution", "40", "--levels", "4", "--cache-dir", args[6]]);
     let v3: serde_json::Value = serde_json::from_str(&out3).unwrap();
     assert_ne!(v3["key"], v["key"]);
-    // Area-weighted deeper taps: another entry, said in `meta`, weighted deeper levels (the
-    // default's are nearest: one corner, no weights).
-    let (code, out4, err4) = run(env!("CARGO_BIN_EXE_precompute"), &[&args[..], &["--deeper-taps", "area"]].concat());
-    assert_eq!(code, 0, "{err4}");
-    let v4: serde_json::Value = serde_json::from_str(&out4).unwrap();
-    assert_ne!(v4["key"], v["key"]);
-    let (near, area) = (Precompute::open(&path).unwrap(), Precompute::open(Path::new(v4["path"].as_str().unwrap())).unwrap());
-    assert_eq!((near.meta()["deeper_reading"].as_str(), area.meta()["deeper_reading"].as_str()), (Some("nearest"), Some("area")));
-    assert!(near.tables().levels[1..].iter().all(|lv| lv.corners == 1 && lv.tap_weight.is_none()));
-    assert!(area.tables().levels[1..].iter().any(|lv| lv.corners > 1 && lv.tap_weight.is_some()));
-    let (code, _, err) = run(env!("CARGO_BIN_EXE_precompute"), &[args[0], "--deeper-taps", "bilinear", "--cache-dir", args[6]]);
-    assert_eq!(code, 2, "{err}");
-    assert!(err.contains("nearest or area"), "{err}");
 
     // inspect: summary, verify, export, pictures.
     let p = path.to_str().unwrap();
@@ -265,16 +252,9 @@ fn binary_writes_one_cache_entry_reuses_it_and_inspect_reads_it() {
     assert!(err.contains("corrupt.stp"), "{err}");
     // A non-zero byte in the gap before the payload, which neither hash covers: refused by
     // the summary too (issue 15 item 9), one line naming the file and the byte.
-    // (An odd number of sections leaves the gap: 15 + 9·L, one more per weighted deeper level,
-    // so the flat grid's tables, whose deeper levels are all nearest, at 4 levels: 51.)
-    let grid_obj = tmp.path().join("grid.obj");
-    write_obj(&grid_obj, &shapes::grid(4, 1.0));
-    let (code, out, err) = run(env!("CARGO_BIN_EXE_precompute"), &[grid_obj.to_str().unwrap(), "--resolution", "32", "--levels", "4", "--tangents", "direction:1,0,0", "--cache-dir", args[6]]);
-    assert_eq!(code, 0, "{err}");
-    let path: PathBuf = serde_json::from_str::<serde_json::Value>(&out).unwrap()["path"].as_str().unwrap().into();
     let f = Precompute::open(&path).unwrap();
     let table_end = f.header().header_bytes as usize;
-    assert!(table_end % 64 != 0, "{} sections leave no gap before the payload", f.header().sections);
+    assert!(table_end % 64 != 0, "51 sections leave a gap before the payload");
     let mut b = std::fs::read(&path).unwrap();
     b[table_end + 1] = 7;
     std::fs::write(&corrupt, b).unwrap();

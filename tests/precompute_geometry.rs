@@ -226,22 +226,14 @@ fn thin_slab_never_pools_or_taps_through_its_thickness() {
 }
 
 /// Every deeper-level tap reads its own group (the centre, or a replaced tap) or a group
-/// adjacent to it in the level's graph; a weighted tap (several groups under its footprint)
-/// may also read neighbours of the one adjacent group it landed on, never anything further.
+/// adjacent to it in the level's graph.
 fn assert_deeper_taps_adjacent(c: &Computed) {
     for l in 1..c.tables.levels.len() {
         let lv = &c.tables.levels[l];
-        let k = lv.corners;
-        let g_l = &c.graphs[l];
         for g in 0..lv.count {
-            for tap in 0..TAPS {
-                let base = (g * TAPS + tap) * k;
-                let read: Vec<u32> = (base..base + k).filter(|&s| lv.tap_weight.as_ref().map_or(true, |w| w[s] > 0.0)).map(|s| lv.tap_index[s]).collect();
-                let near = |h: u32| h as usize == g || g_l.adjacent(g as u32, h);
-                assert!(read.iter().any(|&h| near(h)), "level {l}: group {g} tap {tap} reads {read:?}, none adjacent");
-                for &h in &read {
-                    assert!(near(h) || read.iter().any(|&a| a as usize != g && g_l.adjacent(g as u32, a) && g_l.adjacent(a, h)), "level {l}: group {g} tap {tap} -> {h} not adjacent");
-                }
+            for k in 0..TAPS {
+                let h = lv.tap_index[g * TAPS + k];
+                assert!(h as usize == g || c.graphs[l].adjacent(g as u32, h), "level {l}: group {g} tap {k} -> {h} not adjacent");
             }
         }
     }

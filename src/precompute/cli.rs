@@ -34,20 +34,10 @@ pub struct Args {
     /// Cache directory (default $SURFTEX_CACHE, else ./cache).
     #[arg(long)]
     pub cache_dir: Option<PathBuf>,
-    /// How deeper levels' taps read the pooling groups: `nearest` (the default: one group per
-    /// tap, walked from the group's representative texel) or `area` (walked from the group's
-    /// centroid, the groups under one level cell's footprint, area-weighted; on the flat
-    /// isometric grid the same tables; docs/precompute-format.md).
-    #[arg(long, default_value = "nearest", value_parser = parse_deeper)]
-    pub deeper_taps: super::DeeperTaps,
     /// Internal: place border texels by the old clamped rule, without a gutter (format 2's
     /// placement), for the seam benchmark's before/after.
     #[arg(long, hide = true)]
     pub old_border_rule: bool,
-}
-
-fn parse_deeper(s: &str) -> std::result::Result<super::DeeperTaps, String> {
-    super::DeeperTaps::parse(s).ok_or_else(|| format!("'{s}': nearest or area"))
 }
 
 fn parse_rule(s: &str) -> std::result::Result<TangentRule, String> {
@@ -69,7 +59,6 @@ pub fn options(a: Args) -> Result<stage::Options> {
         tangents,
         cache_dir: a.cache_dir,
         border_rule: if a.old_border_rule { BorderRule::Clamp } else { BorderRule::Continue },
-        deeper_taps: a.deeper_taps,
     })
 }
 

@@ -27,12 +27,6 @@ pub fn compute(mesh: &Mesh, params: &Params) -> Result<Computed> {
 /// [`compute()`] with a chosen border-texel rule ([`texels::BorderRule::Clamp`] reproduces format
 /// version 2's placement, without a gutter: for measuring the old rule beside the new one).
 pub fn compute_with(mesh: &Mesh, params: &Params, border_rule: texels::BorderRule) -> Result<Computed> {
-    compute_deeper(mesh, params, border_rule, deeper::DeeperTaps::default())
-}
-
-/// [`compute_with`] with a chosen deeper-tap reading ([`deeper::DeeperTaps::Area`]:
-/// `precompute --deeper-taps area`).
-pub fn compute_deeper(mesh: &Mesh, params: &Params, border_rule: texels::BorderRule, deeper_taps: deeper::DeeperTaps) -> Result<Computed> {
     let (w, h) = (params.width, params.height);
     if !mesh.has_uvs() {
         return Err(Error::Internal("precompute needs a mesh with UVs".into()));
@@ -68,11 +62,10 @@ pub fn compute_deeper(mesh: &Mesh, params: &Params, border_rule: texels::BorderR
     let look = taps::Lookup { mesh, width: w, height: h, at_pixel: &tex.at_pixel, face_chart: &face_chart, texel_chart: &texel_chart };
 
     let prepared = look.prepared();
-    let px_per_unit = pixels_per_unit(mesh, w, h, s);
-    let walk = Walk { surf: &surf, look: &prepared, point: &tex.point, frame: &texel_frame, px_per_unit };
+    let walk = Walk { surf: &surf, look: &prepared, point: &tex.point, frame: &texel_frame };
     let (mut pyramid, landing) = level0(&walk, s, &mut clock);
     let origin = mesh.bounds().map(|b| b.0).unwrap_or(DVec3::ZERO);
-    deeper_levels(&mut pyramid, &walk, &texel_position, origin, s, params.levels, deeper_taps, &mut clock);
+    deeper_levels(&mut pyramid, &walk, &texel_position, origin, s, params.levels, &mut clock);
     let Pyramid { levels, poolings, graphs, representative, stats, texel_size } = pyramid;
 
     let gutter = match border_rule {
@@ -97,7 +90,6 @@ pub fn compute_deeper(mesh: &Mesh, params: &Params, border_rule: texels::BorderR
         border,
         gutter,
         timings: clock.1,
-        deeper_taps,
         tangent_report,
     })
 }
@@ -109,20 +101,6 @@ struct Walk<'a> {
     look: &'a taps::Prepared,
     point: &'a [SurfacePoint],
     frame: &'a [[DVec3; 3]],
-    /// Per face, pixels per world unit (1 / its texel size sqrt(world area / pixel area); 1/s
-    /// for a face without both areas): the deeper taps' footprint sides in pixels.
-    px_per_unit: Vec<f64>,
-}
-
-/// [`Walk::px_per_unit`] of every face of `mesh` in a W×H image, `s` the level-0 texel size.
-fn pixels_per_unit(mesh: &Mesh, w: u32, h: u32, s: f64) -> Vec<f64> {
-    (0..mesh.triangles.len())
-        .map(|f| {
-            let [a, b, c] = texels::pixel_corners(mesh, f, w, h);
-            let r = (0.5 * (b - a).perp_dot(c - a).abs() / mesh.face_area(f)).sqrt();
-            if r.is_finite() && r > 0.0 { r } else { 1.0 / s }
-        })
-        .collect()
 }
 
 /// The levels built so far, one entry per level in each list (poolings: one between each two).
@@ -208,12 +186,9 @@ fn level0(walk: &Walk, s: f64, clock: &mut Clock) -> (Pyramid, Vec<[f32; 3]>) {
 }
 
 /// Levels 1 … `levels` − 1, each pooled from the one above (voxels of cell 2^l·s × connected
-/// components) and tapped from its groups' representatives, or with [`deeper::DeeperTaps::Area`]
-/// from their centroids ([`deeper::group_taps`]: nearest or area-weighted taps, overshoot
-/// correction).
-#[allow(clippy::too_many_arguments)]
-fn deeper_levels(pyramid: &mut Pyramid, walk: &Walk, texel_position: &[DVec3], origin: DVec3, s: f64, levels: usize, reading: deeper::DeeperTaps, clock: &mut Clock) {
-    let px_per_unit = &walk.px_per_unit;
+/// components) and tapped from its groups' representatives ([`deeper::group_taps`]: nearest
+/// taps, overshoot correction).
+fn deeper_levels(pyramid: &mut Pyramid, walk: &Walk, texel_position: &[DVec3], origin: DVec3, s: f64, levels: usize, clock: &mut Clock) {
     let n = walk.point.len();
     let Pyramid { levels: tables, poolings, graphs, representative, stats, texel_size } = pyramid;
     let mut texel_group: Vec<u32> = (0..n as u32).collect();
@@ -228,52 +203,24 @@ fn deeper_levels(pyramid: &mut Pyramid, walk: &Walk, texel_position: &[DVec3], o
         texel_group.par_iter_mut().for_each(|g| *g = groups.group_of[*g as usize]);
         clock.lap(format!("level{} pooling", l + 1));
         let sl = s * 2f64.powi(l as i32 + 1);
-        // Area reading: the walks start at each group's centroid (the mean position of its texels), reached
-        // from the representative texel by a walk along the offset: the representative alone
-        // sits up to half a group off the centre, and where the texel lattice turns against
-        // the frame (any curved chart) by a different amount from group to group, so taps of
-        // one length would land unevenly in the neighbours. (Summed in texel order: the same
-        // bits whatever the thread count.)
-        let area = reading == deeper::DeeperTaps::Area;
-        let mut centroid = vec![(DVec3::ZERO, 0u32); if area { m } else { 0 }];
-        for (t, &g) in texel_group.iter().enumerate().filter(|_| area) {
-            let c = &mut centroid[g as usize];
-            c.0 += texel_position[t];
-            c.1 += 1;
-        }
         let per_group: Vec<deeper::GroupTaps> = (0..m)
             .into_par_iter()
-            .map_init(|| (Vec::new(), Vec::new()), |(scratch, area), gi| {
+            .map_init(Vec::new, |scratch, gi| {
                 let r = rep_next[gi] as usize;
-                let start = match centroid.get(gi) {
-                    Some(&(sum, count)) => deeper::centre_start(walk.surf, walk.point[r], texel_position[r], sum / count.max(1) as f64, scratch),
-                    None => walk.point[r],
-                };
-                deeper::group_taps(walk.surf, walk.look, &g_next, &texel_group, px_per_unit, gi as u32, start, &walk.frame[r], sl, reading, scratch, area)
+                deeper::group_taps(walk.surf, walk.look, &g_next, &texel_group, gi as u32, walk.point[r], &walk.frame[r], sl, scratch)
             })
             .collect();
         let mut st = LevelStats { items: m as u64, taps: (m * (TAPS - 1)) as u64, graph_edges: g_next.edges() as u64, ..Default::default() };
-        // One corner per tap (nearest, no weights: the format's old deeper levels) when no tap
-        // of the level reads more than one group, else the most any tap reads.
-        let corners = per_group.iter().map(|gt| gt.kept).max().unwrap_or(1);
-        let mut idx = Vec::with_capacity(m * TAPS * corners);
-        let mut wt = Vec::with_capacity(if corners > 1 { m * TAPS * corners } else { 0 });
+        let mut idx = Vec::with_capacity(m * TAPS);
         for gt in &per_group {
-            for tap in &gt.taps {
-                for &(g, w) in &tap[..corners] {
-                    idx.push(g);
-                    if corners > 1 {
-                        wt.push(w);
-                    }
-                }
-            }
+            idx.extend_from_slice(&gt.index);
             st.failed += gt.failed as u64;
             st.mirrored += gt.mirrored as u64;
             st.centred += gt.centred as u64;
             st.corrected += gt.corrected as u64;
             st.extended += gt.extended as u64;
         }
-        tables.push(LevelOwned::from_forward(m, corners, idx, (corners > 1).then_some(wt)));
+        tables.push(LevelOwned::from_forward(m, 1, idx, None));
         poolings.push(PoolingOwned { offsets: groups.offsets, members: groups.members, group_of: groups.group_of });
         graphs.push(g_next);
         representative.push(rep_next);

@@ -61,8 +61,6 @@ pub struct Computed {
     /// Per level, the level-0 texel representing each item (identity at level 0).
     pub representative: Vec<Vec<u32>>,
     pub stats: Vec<LevelStats>,
-    /// How the deeper taps were read (`meta`'s `deeper_reading`).
-    pub deeper_taps: super::deeper::DeeperTaps,
     /// How border texels were placed, and how many there were.
     pub border_rule: texels::BorderRule,
     pub border: texels::BorderStats,

@@ -201,15 +201,7 @@ fn export(p: &Precompute, dir: &Path) -> Result<Vec<PathBuf>> {
         put("level0_weights", DType::F32, &[n, TAPS, l0.corners], bytemuck::cast_slice(w))?;
     }
     for (l, lv) in t.levels.iter().enumerate().skip(1) {
-        // Nearest levels as before, (N_l, 9); area-weighted ones with their corners and weights.
-        if lv.corners == 1 {
-            put(&format!("level{l}_taps"), DType::U32, &[lv.count, TAPS], bytemuck::cast_slice(lv.tap_index))?;
-        } else {
-            put(&format!("level{l}_taps"), DType::U32, &[lv.count, TAPS, lv.corners], bytemuck::cast_slice(lv.tap_index))?;
-        }
-        if let Some(w) = lv.tap_weight {
-            put(&format!("level{l}_weights"), DType::F32, &[lv.count, TAPS, lv.corners], bytemuck::cast_slice(w))?;
-        }
+        put(&format!("level{l}_taps"), DType::U32, &[lv.count, TAPS], bytemuck::cast_slice(lv.tap_index))?;
     }
     for (l, pl) in t.poolings.iter().enumerate() {
         put(&format!("level{l}_pool_offsets"), DType::U32, &[pl.offsets.len()], bytemuck::cast_slice(pl.offsets))?;

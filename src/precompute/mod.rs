@@ -37,8 +37,7 @@ pub mod taps;
 pub mod texels;
 pub mod trace;
 
-pub use compute::{compute, compute_deeper, compute_with};
-pub use deeper::DeeperTaps;
+pub use compute::{compute, compute_with};
 pub use computed::{Computed, LevelStats};
 pub use file::{Precompute, FORMAT_VERSION, MAGIC};
 pub use inspect::{inspect, inspect_with, InspectOptions};

@@ -1,7 +1,7 @@
 //! The `precompute` stage's run: resolve the input, key the entry, reuse or compute, write
 //! (the binary's arguments: [`super::cli`]).
 
-use super::{compute_deeper, file, input, texels::BorderRule, DeeperTaps, LevelStats, Params, Precompute, TangentRule, FORMAT_VERSION};
+use super::{compute_with, file, input, texels::BorderRule, LevelStats, Params, Precompute, TangentRule, FORMAT_VERSION};
 use crate::cache::{self, Entry, KeyBuilder};
 use crate::error::{Error, Result};
 use crate::stage::Progress;
@@ -22,8 +22,6 @@ pub struct Options {
     pub cache_dir: Option<PathBuf>,
     /// Border-texel rule ([`BorderRule::Clamp`] only to measure the old rule; hidden option).
     pub border_rule: BorderRule,
-    /// How deeper taps read their groups (`--deeper-taps`; default nearest).
-    pub deeper_taps: DeeperTaps,
 }
 
 /// The cache key of a precompute entry: upstream key, every parameter, the format version.
@@ -37,17 +35,11 @@ pub fn key(upstream: &str, params: &Params) -> String {
         .finish()
 }
 
-/// The key of an entry computed under the old border rule (distinct from every default key),
-/// and of one with area-weighted deeper taps (the key so far as `base`, then `deeper` =
-/// `area`; the default, nearest, adds nothing).
-fn key_with(upstream: &str, params: &Params, rule: BorderRule, deeper: DeeperTaps) -> String {
-    let k = match rule {
+/// The key of an entry computed under the old border rule (distinct from every default key).
+fn key_with(upstream: &str, params: &Params, rule: BorderRule) -> String {
+    match rule {
         BorderRule::Continue => key(upstream, params),
         BorderRule::Clamp => KeyBuilder::new("precompute", FORMAT_VERSION).str("base", &key(upstream, params)).str("border", "clamp").finish(),
-    };
-    match deeper {
-        DeeperTaps::Nearest => k,
-        DeeperTaps::Area => KeyBuilder::new("precompute", FORMAT_VERSION).str("base", &k).str("deeper", "area").finish(),
     }
 }
 
@@ -80,7 +72,7 @@ pub fn run(req: &Options, progress: &dyn Progress) -> Result<Outcome> {
     crate::cli::require_utf8("--cache-dir", &root)?;
     let inp = input::resolve(&req.unwrapped, &root)?;
     let params = Params { width: req.resolution, height: req.resolution, levels: req.levels, tangents: req.tangents };
-    let key = key_with(&inp.upstream_key, &params, req.border_rule, req.deeper_taps);
+    let key = key_with(&inp.upstream_key, &params, req.border_rule);
     let entry = Entry::lock(&root, "precompute", &key)?;
     let path = entry.path(FILE_NAME);
     let mut reused = false;
@@ -102,7 +94,7 @@ pub fn run(req: &Options, progress: &dyn Progress) -> Result<Outcome> {
             params.levels,
             params.tangents.spec()
         ));
-        let c = compute_deeper(&inp.mesh, &params, req.border_rule, req.deeper_taps).map_err(|e| match e {
+        let c = compute_with(&inp.mesh, &params, req.border_rule).map_err(|e| match e {
             Error::Internal(m) => Error::input(&inp.obj, m),
             e => e,
         })?;

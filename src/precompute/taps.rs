@@ -176,56 +176,7 @@ impl Prepared {
     pub fn nearest(&self, p: SurfacePoint) -> Option<u32> {
         largest(&self.bilinear(p)?)
     }
-
-    /// The area reading of a deeper tap: the square of `side` pixels centred on `p`'s pixel
-    /// position (axis-aligned in the texel lattice of `p`'s face), and for every group
-    /// (`texel_group` of each texel) the area of the pixels of its texels inside the square,
-    /// accumulated into `out` as (group, area) in the order first met (rows top down, pixels
-    /// left to right). Pixels off the image, unused, or of another UV chart than `p`'s face
-    /// count for nobody, as at level 0. Square edges within [`FOOTPRINT_SNAP`] px of a pixel
-    /// edge are snapped onto it, so that a square that covers whole pixels (an axis-aligned
-    /// grid) leaves no round-off slivers on the pixels beside it.
-    pub fn footprint(&self, p: SurfacePoint, side: f64, texel_group: &[u32], out: &mut Vec<(u32, f64)>) {
-        out.clear();
-        let (uv, chart) = &self.face[p.face as usize];
-        let q = super::texels::pixel_of_uv(uv, p.bary, self.width as f64, self.height as f64);
-        let h = 0.5 * side;
-        if !(q.is_finite() && h > 0.0 && h.is_finite()) {
-            return;
-        }
-        let snap = |v: f64| if (v - round(v)).abs() < FOOTPRINT_SNAP { round(v) } else { v };
-        let (x_lo, x_hi) = (snap(q.x - h), snap(q.x + h));
-        let (y_lo, y_hi) = (snap(q.y - h), snap(q.y + h));
-        let span = |lo: f64, hi: f64, n: u32| (floor(lo).max(0.0) as i64, (floor(hi) + 1.0).min(n as f64) as i64);
-        let ((x0, x1), (y0, y1)) = (span(x_lo, x_hi, self.width), span(y_lo, y_hi, self.height));
-        for y in y0..y1 {
-            let oy = (y_hi.min(y as f64 + 1.0) - y_lo.max(y as f64)).max(0.0);
-            if oy <= 0.0 {
-                continue;
-            }
-            for x in x0..x1 {
-                let ox = (x_hi.min(x as f64 + 1.0) - x_lo.max(x as f64)).max(0.0);
-                if ox <= 0.0 {
-                    continue;
-                }
-                let [t, tc] = self.pixel[y as usize * self.width as usize + x as usize];
-                if t == u32::MAX || tc != *chart {
-                    continue;
-                }
-                let g = texel_group[t as usize];
-                match out.iter_mut().find(|e| e.0 == g) {
-                    Some(e) => e.1 += ox * oy,
-                    None => out.push((g, ox * oy)),
-                }
-            }
-        }
-    }
 }
-
-/// How close (pixels) a deeper tap's footprint edge must come to a pixel edge to be snapped
-/// onto it ([`Prepared::footprint`]): far above the walks' round-off (~1e-12 px), far below
-/// any real offset.
-pub const FOOTPRINT_SNAP: f64 = 1e-6;
 
 /// Level-0 taps of one texel: (indices, weights) laid out [tap][corner], the world landing
 /// point of each non-centre tap (`None` where the walk or the lookup failed), and whether each

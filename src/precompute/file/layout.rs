@@ -15,7 +15,7 @@ use bytemuck::{Pod, Zeroable};
 /// First bytes of every precompute file.
 pub const MAGIC: &[u8; 8] = b"SURFTEXP";
 /// Bumped whenever the layout or the meaning of any section changes (it is part of the key).
-pub const FORMAT_VERSION: u32 = 4;
+pub const FORMAT_VERSION: u32 = 3;
 pub const HEADER_BYTES: usize = 256;
 pub const ENTRY_BYTES: usize = 96;
 pub const ALIGN: usize = 64;
