@@ -61,8 +61,8 @@ pub const PRESET_STEPS: [usize; 3] = [150, 40, 130];
 /// by their idle s/step (the goal: under 15 min; 60 rather than the ~70 that would just fit,
 /// because idle runs of one step spread ±12 %), and never binds at 512² (at most 262,144
 /// texels there: 39.2M texel-steps), where the preset stays 150,40,130. The price, measured
-/// (docs/synth.md, "1024², stop 24"): the cut ends at 1.284× the uncut preset's loss (pebbles,
-/// 2.0428e6 against 1.5909e6), the finest scale's L-BFGS still falling ~7 % per 10 steps there.
+/// (docs/synth.md, "1024², stop 24"): the cut ends at 1.298× the uncut preset's loss (pebbles,
+/// 2.0428e6 against 1.5737e6, Zen 3), the finest scale's L-BFGS still falling ~7 % per 10 steps there.
 pub const PRESET_WORK: f64 = 5.75e7;
 
 /// The fewest finest-scale steps the preset cuts to: at 2048² the cap would leave the finest
