@@ -11,8 +11,8 @@
 //!   `make bench-synth-scaling`), the resolutions interleaved round by round so that the
 //!   machine's load falls alike on all of them; per resolution the median over rounds of each
 //!   round's median step, wall and CPU seconds, the engine's recompute plan and its predicted
-//!   peak, and the ratios to the first precompute. With `SCALING_RECOMPUTE=none` in the
-//!   environment every block is kept instead (the time the default plan's recomputation costs).
+//!   peak, and the ratios to the first precompute. With `SCALING_RECOMPUTE=none` (`=first`) in the
+//!   environment every block is kept (block 1 recomputed) instead (what recomputation costs).
 //!
 //! Each prints one JSON line.
 
@@ -20,7 +20,7 @@ use std::path::Path;
 use std::time::Instant;
 use surftex::engine::{CpuEngine, Domain, Engine, Gram, LayerSet, Network};
 use surftex::precompute::Precompute;
-use surftex::synth::{checkpoint::Checkpoint, initial_texels, optimize, style_targets};
+use surftex::synth::{checkpoint::Checkpoint, initial_texels, memory, optimize, style_targets};
 use surftex::weights::Vgg;
 
 /// CPU seconds (user + system, all threads) of this process so far. On a shared machine the
@@ -125,11 +125,18 @@ fn main() {
             let mut plans = vec![(Vec::new(), 0usize); pres.len()];
             for round in 0..rounds {
                 for (j, pre) in pres.iter().enumerate() {
-                    // The engine synth builds by default (its plan where the memory suffices).
+                    // The engine synth builds by default: its recompute plan within the memory
+                    // available now and the default 4,000 MiB target (`synth::memory`).
                     let mut engine = CpuEngine::new(&net, Domain::Surface(pre.tables())).unwrap();
-                    // SCALING_RECOMPUTE=none: every block kept (what recomputing costs).
-                    if std::env::var("SCALING_RECOMPUTE").is_ok_and(|v| v == "none") {
-                        engine.set_recompute(&[]);
+                    let limit = memory::limit(None).map(|l| l.0);
+                    let (_, plan) = memory::plan_default(&net, std::slice::from_ref(pre), limit, Some(memory::DEFAULT_TARGET_BYTES)).unwrap();
+                    engine.set_recompute(&plan[0]);
+                    // SCALING_RECOMPUTE=none: every block kept; =first: block 1 recomputed
+                    // (what recomputing costs).
+                    match std::env::var("SCALING_RECOMPUTE").as_deref() {
+                        Ok("none") => engine.set_recompute(&[]),
+                        Ok("first") => engine.set_recompute(&[true]),
+                        _ => {}
                     }
                     plans[j] = (engine.recompute().to_vec(), engine.peak_bytes());
                     let (w, c) = median_step(&mut engine, &targets, steps);

@@ -126,6 +126,12 @@ pub fn plan(net: &Network, pres: &[Precompute], limit: Option<usize>) -> Result<
 /// [`plan`] with the optimizer state of each scale (`optimizers[i]`, the last entry for the
 /// scales past the list's end).
 pub fn plan_for(net: &Network, pres: &[Precompute], limit: Option<usize>, optimizers: &[OptimizerState]) -> Result<(Estimate, Vec<Vec<bool>>)> {
+    plan_from(net, pres, limit, optimizers, false)
+}
+
+/// [`plan_for`], starting from every block kept instead of the engine's default (`keep_all`):
+/// with a limit, the plan recomputes blocks only where keeping them all would not fit it.
+fn plan_from(net: &Network, pres: &[Precompute], limit: Option<usize>, optimizers: &[OptimizerState], keep_all: bool) -> Result<(Estimate, Vec<Vec<bool>>)> {
     let opt_at = |i: usize| *optimizers.get(i).or(optimizers.last()).unwrap_or(&OptimizerState::Adam);
     let mut worst = Estimate::default();
     let mut plans = Vec::with_capacity(pres.len());
@@ -135,6 +141,9 @@ pub fn plan_for(net: &Network, pres: &[Precompute], limit: Option<usize>, optimi
         // No coarser tables: synth gives each scale's pages back once its texture is handed on
         // (`Precompute::release_pages`), before the next scale's first step.
         let fixed = parts_for(net, pre, 0, 0, opt_at(i));
+        if keep_all {
+            engine.set_recompute(&[]);
+        }
         if let Some(limit) = limit {
             // What the activations may take, their share of the slack included.
             engine.fit_peak(limit.saturating_sub(fixed.total()) / 103 * 100);
@@ -154,9 +163,10 @@ pub fn plan_for(net: &Network, pres: &[Precompute], limit: Option<usize>, optimi
 /// that cannot fit it even then runs with the plan that fits what the system has available.
 pub const DEFAULT_TARGET_BYTES: usize = 4000 * MB as usize;
 
-/// [`plan`] within `limit`; where its estimate passes `soft_target` (synth passes
-/// [`DEFAULT_TARGET_BYTES`] when no `--max-memory` is given), the plan within that target
-/// instead if one fits it.
+/// With `soft_target` (synth passes [`DEFAULT_TARGET_BYTES`] when no `--max-memory` is
+/// given): the plan within it (and `limit`) that recomputes the fewest blocks, every block kept
+/// where that fits, if one fits. Else (or without a target) [`plan`] within `limit`, and where
+/// its estimate passes `soft_target`, the plan within that target instead if one fits it.
 pub fn plan_default(net: &Network, pres: &[Precompute], limit: Option<usize>, soft_target: Option<usize>) -> Result<(Estimate, Vec<Vec<bool>>)> {
     plan_default_for(net, pres, limit, soft_target, &[OptimizerState::Adam])
 }
@@ -170,6 +180,18 @@ pub fn plan_default_for(
     optimizers: &[OptimizerState],
 ) -> Result<(Estimate, Vec<Vec<bool>>)> {
     let plan = |limit: Option<usize>| plan_for(net, pres, limit, optimizers);
+    if let Some(t) = soft_target {
+        // Every block kept where the run fits the target so, else blocks recomputed, the
+        // largest first, until it does (block 1 first, as the engine's default would, so the
+        // same plan wherever the default was not enough). Keeping block 1 where the engine's
+        // default recomputes it (from 64 Mi floats: bunny 1024², 1,373 → 1,734 MiB estimated)
+        // saves its three extra conv passes at level 0 every step.
+        let target = limit.map_or(t, |l| l.min(t));
+        let (kept, kept_plans) = plan_from(net, pres, Some(target), optimizers, true)?;
+        if kept.total() <= target {
+            return Ok((kept, kept_plans));
+        }
+    }
     let (est, plans) = plan(limit)?;
     if let Some(t) = soft_target {
         let target = limit.map_or(t, |l| l.min(t));
