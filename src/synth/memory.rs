@@ -141,10 +141,13 @@ fn plan_from(net: &Network, pres: &[Precompute], limit: Option<usize>, optimizer
         // No coarser tables: synth gives each scale's pages back once its texture is handed on
         // (`Precompute::release_pages`), before the next scale's first step.
         let fixed = parts_for(net, pre, 0, 0, opt_at(i));
-        if keep_all {
+        // Kept where the whole estimate fits (fit_peak's budget, below, keeps a margin for
+        // the slack, so it would recompute a block the estimate does not need).
+        let fits_kept = keep_all && {
             engine.set_recompute(&[]);
-        }
-        if let Some(limit) = limit {
+            limit.is_none_or(|l| parts_for(net, pre, engine.peak_bytes(), 0, opt_at(i)).total() <= l)
+        };
+        if let (Some(limit), false) = (limit, fits_kept) {
             // What the activations may take, their share of the slack included.
             engine.fit_peak(limit.saturating_sub(fixed.total()) / 103 * 100);
         }
