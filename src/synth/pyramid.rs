@@ -69,6 +69,7 @@ pub const PRESET_WORK: f64 = 5.75e7;
 /// scale about one step (its coarser scales alone nearly fill it), and no size reaches the time
 /// goal there, so the finest scale keeps as many steps as at 1024², where they were measured.
 pub const PRESET_MIN_FINEST: usize = 60;
+const _: () = assert!(PRESET_MIN_FINEST <= PRESET_STEPS[2]);
 
 /// The preset's steps for tables at `finest`² with `texels` level-0 texels: [`PRESET_STEPS`],
 /// the finest scale cut to what [`PRESET_WORK`] leaves after the coarser scales (at least
@@ -84,8 +85,9 @@ pub fn preset_steps(finest: u32, texels: usize) -> Vec<usize> {
     let coarse: f64 = PRESET_STEPS[0] as f64 * share(finest / 4) + PRESET_STEPS[1] as f64 * share(finest / 2);
     let room = (PRESET_WORK / n - coarse).floor();
     let last = PRESET_STEPS[2];
+    // Below `last` either way: the floor is under it.
     let cut = if room >= last as f64 { last } else { (room.max(0.0) as usize).max(PRESET_MIN_FINEST) };
-    vec![PRESET_STEPS[0], PRESET_STEPS[1], cut.min(last)]
+    vec![PRESET_STEPS[0], PRESET_STEPS[1], cut]
 }
 
 /// The default `--milestones` of a run of several scales: the finest scale's rate halves after
