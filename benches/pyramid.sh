@@ -22,8 +22,10 @@
 #                 `make bench-pyramid PARTS="big bigref"`.
 #   huge:         bunny HUGE_RES² (2048): peak RSS and s/step of HUGE_STEPS (2) single-scale
 #                 steps (the finest scale of a pyramid), beside synth's up-front estimate; once
-#                 with the memory available and once under --max-memory HUGE_LIMIT (3400 MB),
-#                 where the engine recomputes more blocks (same bytes, more time); then the
+#                 with the memory available and once under --max-memory HUGE_LIMIT (3500 MB:
+#                 the bunny's smallest plan, every block recomputed, is 3,446 MB since the
+#                 merged row tiles; 3400 was refused up front), where the engine recomputes
+#                 more blocks if that lowers its peak (same bytes, more time); then the
 #                 pyramid's finest scale as the preset runs it (L-BFGS, its history counted in
 #                 the plan): `--scales H/4,H/2,H --steps 1,1,HUGE_LBFGS_STEPS` (14: the history of
 #                 10 pairs fills), peak RSS and the finest scale's s/step (`per_scale`).
@@ -46,7 +48,7 @@ big=${BIG_RES:-1024}
 bigref_steps=${BIGREF_STEPS:-150,40,130}
 huge=${HUGE_RES:-2048}
 huge_steps=${HUGE_STEPS:-2}
-huge_limit=${HUGE_LIMIT:-3400}
+huge_limit=${HUGE_LIMIT:-3500}
 huge_lbfgs=${HUGE_LBFGS_STEPS:-14}
 unwrap_res=${UNWRAP_RES:-1024}
 threads=${THREADS:-$(nproc)}
