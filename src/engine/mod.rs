@@ -15,6 +15,7 @@
 //! Features are row-major `locations × channels` f32 throughout: a tap gathers one contiguous
 //! row, and Gram = FᵀF is one GEMM.
 
+pub mod bf16;
 pub mod content;
 pub mod cpu;
 pub mod domain;
