@@ -2,7 +2,9 @@
 //!
 //! - `speed PRECOMPUTE WEIGHTS [STEPS]`: median seconds per optimization step of the surface
 //!   network on the precompute's texels, and of the same engine's dense 2D network on a square
-//!   image with the same number of pixels (what PyTorch's baseline step runs).
+//!   image with the same number of pixels (what PyTorch's baseline step runs); where the CPU
+//!   has `avx512_bf16`, also the surface step with `--precision bf16` (`surface_bf16_*`, run
+//!   right after the f32 one, and `bf16_over_f32`, the ratio of the two wall medians).
 //! - `quality PRECOMPUTE STYLE WEIGHTS [STEPS]`: final loss of a full synthesis on the surface
 //!   and of plain 2D synthesis by the same engine on a square image of the same pixel count.
 //!
@@ -18,7 +20,7 @@
 
 use std::path::Path;
 use std::time::Instant;
-use surftex::engine::{CpuEngine, Domain, Engine, Gram, LayerSet, Network};
+use surftex::engine::{CpuEngine, Domain, Engine, Gram, LayerSet, Network, Precision};
 use surftex::precompute::Precompute;
 use surftex::synth::{checkpoint::Checkpoint, initial_texels, optimize, style_targets};
 use surftex::weights::Vgg;
@@ -73,14 +75,21 @@ fn main() {
             let dense_s = median_step(&mut dense, &targets, steps);
             let mut surface = CpuEngine::new(&net, Domain::Surface(tables.clone())).unwrap();
             let surface_s = median_step(&mut surface, &targets, steps);
-            println!(
-                "{}",
-                serde_json::json!({
-                    "texels": n, "dense_side": side, "threads": rayon::current_num_threads(),
-                    "surface_seconds_per_step": surface_s.0, "dense2d_seconds_per_step": dense_s.0,
-                    "surface_cpu_seconds_per_step": surface_s.1, "dense2d_cpu_seconds_per_step": dense_s.1,
-                })
-            );
+            drop(surface);
+            let mut line = serde_json::json!({
+                "texels": n, "dense_side": side, "threads": rayon::current_num_threads(),
+                "surface_seconds_per_step": surface_s.0, "dense2d_seconds_per_step": dense_s.0,
+                "surface_cpu_seconds_per_step": surface_s.1, "dense2d_cpu_seconds_per_step": dense_s.1,
+            });
+            if surftex::engine::bf16::available() {
+                let mut bf = CpuEngine::new(&net, Domain::Surface(tables.clone())).unwrap();
+                bf.set_precision(Precision::Bf16).unwrap();
+                let bf_s = median_step(&mut bf, &targets, steps);
+                line["surface_bf16_seconds_per_step"] = bf_s.0.into();
+                line["surface_bf16_cpu_seconds_per_step"] = bf_s.1.into();
+                line["bf16_over_f32"] = (bf_s.0 / surface_s.0).into();
+            }
+            println!("{line}");
         }
         "quality" => {
             let pre = Precompute::open(Path::new(&args[1])).unwrap();

@@ -13,7 +13,8 @@ use super::domain::Domain;
 use super::gemm::{col_blocks, matmul_col_blocks};
 use super::gram::{add_gradient, add_gradient_masked, relu_mask, Gram};
 use super::network::{preprocess, preprocess_backward, Network, PackedConv, Stage};
-use super::{content, Engine, Loss, Objective};
+use super::bf16::{self, PackedB};
+use super::{content, Engine, Loss, Objective, Precision};
 use crate::error::{Error, Result};
 use crate::tables::TAPS;
 use rayon::prelude::*;
@@ -319,6 +320,13 @@ impl Tile<'_> {
     }
 }
 
+impl Tile<'_> {
+    /// The first `words` bf16 words of the tile (in its floats, two words each).
+    fn get_bf16(&mut self, words: usize) -> &mut [u16] {
+        &mut bytemuck::cast_slice_mut::<f32, u16>(self.get(words.div_ceil(2)))[..words]
+    }
+}
+
 impl Drop for Tile<'_> {
     fn drop(&mut self) {
         let v = std::mem::take(&mut self.v);
@@ -338,6 +346,27 @@ pub struct CpuEngine<'a> {
     /// Are full row tiles merged where the weights are big ([`row_tiles`])? Always, but for
     /// the test that the bits are those of the unmerged tiles.
     merge_tiles: bool,
+    /// The convs' arithmetic ([`CpuEngine::set_precision`]).
+    precision: Precision,
+    /// Per stage, under [`Precision::Bf16`]: the conv's weights packed once for the bf16 GEMM,
+    /// where that conv runs on it ([`uses_bf16`]).
+    bf16: Vec<Option<Bf16Conv>>,
+    /// The bf16 copies of the gather tiles (half their bytes), under [`Precision::Bf16`].
+    tiles16: Tiles,
+}
+
+/// A conv's weights for [`bf16::matmul`]: the forward `(TAPS·cin) × cout` and the backward
+/// `(TAPS·cout) × cin` layouts of [`PackedConv`], converted to bf16 and packed.
+struct Bf16Conv {
+    forward: PackedB,
+    backward: PackedB,
+}
+
+/// Whether a conv's GEMMs run in bf16 under [`Precision::Bf16`]: 64 input channels or more.
+/// The first conv (3 input channels: a 27-deep product, about 1% of a step's multiply-adds,
+/// and its input gradient computed taps first) stays f32.
+fn uses_bf16(conv: &PackedConv) -> bool {
+    conv.cin >= 64
 }
 
 impl<'a> CpuEngine<'a> {
@@ -352,9 +381,55 @@ impl<'a> CpuEngine<'a> {
             )));
         }
         map_big_allocations(POOL_MAX_FLOATS * std::mem::size_of::<f32>());
-        let mut e = CpuEngine { net, domain, buffers: Buffers::default(), tiles: Tiles::default(), recompute: Vec::new(), merge_tiles: true };
+        let mut e = CpuEngine {
+            net,
+            domain,
+            buffers: Buffers::default(),
+            tiles: Tiles::default(),
+            recompute: Vec::new(),
+            merge_tiles: true,
+            precision: Precision::F32,
+            bf16: Vec::new(),
+            tiles16: Tiles::default(),
+        };
         e.recompute = (0..e.blocks().len()).map(|b| b == 0 && e.block_floats(b) > RECOMPUTE_FIRST_BLOCK_FLOATS).collect();
         Ok(e)
+    }
+
+    /// Run the convs in `precision` (default [`Precision::F32`]). [`Precision::Bf16`] packs
+    /// the weights of every conv that uses it ([`uses_bf16`]) once, here; it fails (an internal
+    /// error: callers refuse the option up front, see `synth::check_precision`) where the CPU
+    /// lacks `avx512_bf16`.
+    pub fn set_precision(&mut self, precision: Precision) -> Result<()> {
+        if precision == Precision::Bf16 && !bf16::available() {
+            return Err(Error::Internal("bf16 precision on a CPU without avx512_bf16".into()));
+        }
+        self.precision = precision;
+        self.bf16 = match precision {
+            Precision::F32 => Vec::new(),
+            Precision::Bf16 => self
+                .net
+                .stages
+                .iter()
+                .map(|s| match s {
+                    Stage::Conv { conv, .. } if uses_bf16(conv) => Some(Bf16Conv {
+                        forward: PackedB::pack(TAPS * conv.cin, conv.cout, &conv.forward),
+                        backward: PackedB::pack(TAPS * conv.cout, conv.cin, &conv.backward),
+                    }),
+                    _ => None,
+                })
+                .collect(),
+        };
+        Ok(())
+    }
+
+    pub fn precision(&self) -> Precision {
+        self.precision
+    }
+
+    /// Stage `i`'s bf16 weights, where it runs in bf16.
+    fn bf16_of(&self, i: usize) -> Option<&Bf16Conv> {
+        self.bf16.get(i).and_then(Option::as_ref)
     }
 
     /// The blocks the recompute plan may drop: `(first conv, pool)` stage indices of each block
@@ -464,10 +539,24 @@ impl<'a> CpuEngine<'a> {
             .max()
             .unwrap_or(0)
             * rayon::current_num_threads();
+        // Their bf16 copies (in floats: half the words), one per worker.
+        let tile16 = net.stages[..depth]
+            .iter()
+            .enumerate()
+            .filter_map(|(i, s)| match s {
+                Stage::Conv { conv, .. } if self.bf16_of(i).is_some() => {
+                    let words = |k: usize| bf16::padded_rows(max_tile_rows(k, self.merge_tiles)) * bf16::row_words(k);
+                    Some(words(TAPS * conv.cin).max(words(TAPS * conv.cout)).div_ceil(2))
+                }
+                _ => None,
+            })
+            .max()
+            .unwrap_or(0)
+            * rayon::current_num_threads();
         // Recycled buffers: at most one of each small size.
         let small: usize =
             (0..depth).flat_map(|i| [size(i), input_of(i), self.taps_first_floats(i)]).filter(|&f| f <= self.buffers.big_above).sum();
-        (peak + tile + small) * std::mem::size_of::<f32>()
+        (peak + tile + tile16 + small) * std::mem::size_of::<f32>()
     }
 
     /// The most activation/gradient floats [`Engine::loss_grad`] holds at once (the replay
@@ -602,7 +691,7 @@ impl<'a> CpuEngine<'a> {
             let stage = &self.net.stages[i];
             let input: &[f32] = if keep && i > 0 { &acts[i - 1] } else { &cur };
             let out = match stage {
-                Stage::Conv { level, conv } => self.conv_forward(*level, input, conv),
+                Stage::Conv { level, conv } => self.conv_forward(*level, input, conv, self.bf16_of(i)),
                 Stage::Pool { level, channels } => {
                     let mut y = self.buffers.take_overwritten(self.domain.count(level + 1) * channels);
                     self.domain.pool_forward(*level, input, *channels, &mut y);
@@ -645,7 +734,7 @@ impl<'a> CpuEngine<'a> {
                 None if s == 0 => x,
                 None => &acts[s - 1],
             };
-            let out = self.conv_forward(*level, input, conv);
+            let out = self.conv_forward(*level, input, conv, self.bf16_of(k));
             if let Some(c) = cur.replace(out) {
                 self.buffers.give(c);
             }
@@ -653,20 +742,30 @@ impl<'a> CpuEngine<'a> {
         cur.expect("at least one conv")
     }
 
-    fn conv_forward(&self, level: usize, x: &[f32], conv: &PackedConv) -> Vec<f32> {
+    /// A conv's output (bias and ReLU included); with `bf16`, its GEMM in bf16 (the gathered
+    /// tile converted, [`bf16::matmul`] with the packed weights).
+    fn conv_forward(&self, level: usize, x: &[f32], conv: &PackedConv, bf16: Option<&Bf16Conv>) -> Vec<f32> {
         let (cin, cout) = (conv.cin, conv.cout);
         let n = self.domain.count(level);
         let k = TAPS * cin;
         let tiles = row_tiles(n, k, cout, self.merge_tiles);
         let mut y = self.buffers.take_overwritten(n * cout);
         let parts = split_tiles(&mut y, &tiles, cout);
-        parts.into_par_iter().zip(&tiles).for_each_init(|| self.tiles.lend(), |tile, (yc, &(r0, m, blocks))| {
+        let lend = || (self.tiles.lend(), self.tiles16.lend());
+        parts.into_par_iter().zip(&tiles).for_each_init(lend, |(tile, tile16), (yc, &(r0, m, blocks))| {
             let a = tile.get(m * k);
             self.domain.gather_forward(level, x, cin, r0, a);
             for row in yc.chunks_exact_mut(cout) {
                 row.copy_from_slice(&conv.bias);
             }
-            matmul_col_blocks(m, cout, k, a, &conv.forward, yc, true, blocks);
+            match bf16 {
+                Some(w) => {
+                    let a16 = tile16.get_bf16(bf16::padded_rows(m) * bf16::row_words(k));
+                    bf16::convert_rows(m, k, a, a16);
+                    bf16::matmul(m, a16, &w.forward, yc, true, blocks);
+                }
+                None => matmul_col_blocks(m, cout, k, a, &conv.forward, yc, true, blocks),
+            }
             for v in yc.iter_mut() {
                 *v = v.max(0.0);
             }
@@ -675,7 +774,8 @@ impl<'a> CpuEngine<'a> {
     }
 
     /// d/d(input) of a conv layer from `dz` = d/d(pre-activation) (`n × cout`).
-    fn conv_backward(&self, level: usize, dz: &[f32], conv: &PackedConv) -> Vec<f32> {
+    /// With `bf16`, the GEMM in bf16 as in [`CpuEngine::conv_forward`].
+    fn conv_backward(&self, level: usize, dz: &[f32], conv: &PackedConv, bf16: Option<&Bf16Conv>) -> Vec<f32> {
         let (cin, cout) = (conv.cin, conv.cout);
         if taps_first(conv) {
             return self.conv_backward_taps(level, dz, conv);
@@ -685,10 +785,18 @@ impl<'a> CpuEngine<'a> {
         let tiles = row_tiles(n, k, cin, self.merge_tiles);
         let mut dx = self.buffers.take_overwritten(n * cin);
         let parts = split_tiles(&mut dx, &tiles, cin);
-        parts.into_par_iter().zip(&tiles).for_each_init(|| self.tiles.lend(), |tile, (dc, &(r0, m, blocks))| {
+        let lend = || (self.tiles.lend(), self.tiles16.lend());
+        parts.into_par_iter().zip(&tiles).for_each_init(lend, |(tile, tile16), (dc, &(r0, m, blocks))| {
             let b = tile.get(m * k);
             self.domain.gather_backward(level, dz, cout, r0, b);
-            matmul_col_blocks(m, cin, k, b, &conv.backward, dc, false, blocks);
+            match bf16 {
+                Some(w) => {
+                    let b16 = tile16.get_bf16(bf16::padded_rows(m) * bf16::row_words(k));
+                    bf16::convert_rows(m, k, b, b16);
+                    bf16::matmul(m, b16, &w.backward, dc, false, blocks);
+                }
+                None => matmul_col_blocks(m, cin, k, b, &conv.backward, dc, false, blocks),
+            }
         });
         dx
     }
@@ -822,7 +930,7 @@ impl Engine for CpuEngine<'_> {
                         gi.par_chunks_mut(1 << 14).zip(f.par_chunks(1 << 14)).for_each(|(d, y)| relu_mask(d, y));
                     }
                     self.buffers.give(f);
-                    let dx = self.conv_backward(*level, &gi, conv);
+                    let dx = self.conv_backward(*level, &gi, conv, self.bf16_of(i));
                     self.buffers.give(gi);
                     dx
                 }

@@ -30,7 +30,29 @@ pub use domain::Domain;
 pub use gram::Gram;
 pub use network::{LayerSet, Network};
 
+
 use crate::error::Result;
+
+/// The arithmetic of the CPU engine's convolutions (`synth --precision`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Precision {
+    /// f32 throughout (the default, the reference's results).
+    #[default]
+    F32,
+    /// The GEMMs of the convs with 64 input channels or more, forward and input-gradient, on
+    /// bf16 operands with f32 accumulation ([`bf16`]; needs `avx512_bf16`). The first conv,
+    /// the Grams, pooling and the optimizer stay f32.
+    Bf16,
+}
+
+impl Precision {
+    pub fn name(self) -> &'static str {
+        match self {
+            Precision::F32 => "f32",
+            Precision::Bf16 => "bf16",
+        }
+    }
+}
 
 /// The loss of one evaluation: `total = style + content`. `style` is the mean over the style
 /// layers of the Gram MSE; `per_layer` holds each style layer's term (already divided by the
