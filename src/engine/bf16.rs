@@ -8,8 +8,9 @@
 //!   the micro-kernel reads: column panels of [`NR`] columns, inside each the k-pairs in order,
 //!   each pair one 32-bit word per column (`B[2p][j]` low, `B[2p+1][j]` high), k padded to even
 //!   and n to a multiple of [`NR`] with zeros.
-//! - [`convert_rows`]: a gathered f32 tile (`m × k`) to bf16 rows of `kp` (k padded to even),
-//!   with the rows padded to a multiple of [`MR`] with zeros.
+//! - [`convert_rows`], [`convert_in_place`]: a gathered f32 tile (`m × k`) to bf16 rows of `kp`
+//!   (k padded to even), the rows padded to a multiple of [`MR`] with zeros; in place, in the
+//!   tile's own memory.
 //! - [`matmul`]: `C (m×n f32) [+]= A (bf16 rows) · B (packed)`, cut into column blocks that run
 //!   as rayon tasks. Each element of C is the same sequence of dot-product instructions whatever
 //!   the blocks, tiles or thread count: k is cut into blocks of [`KC`] by `k` alone, and each
@@ -111,41 +112,74 @@ pub fn padded_rows(m: usize) -> usize {
 /// Convert the row-major `m × k` f32 tile `a` into `out` (`padded_rows(m) × row_words(k)`
 /// bf16), rounding each value with [`to_bf16`] and zeroing the padding.
 pub fn convert_rows(m: usize, k: usize, a: &[f32], out: &mut [u16]) {
-    let kp = row_words(k);
-    assert!(a.len() >= m * k && out.len() >= padded_rows(m) * kp, "convert_rows: shapes");
-    for r in 0..m {
-        let (src, dst) = (&a[r * k..(r + 1) * k], &mut out[r * kp..(r + 1) * kp]);
-        #[cfg(target_arch = "x86_64")]
-        let done = if available() {
-            // SAFETY: the features were detected.
-            unsafe { convert_row_avx512(src, dst) }
-        } else {
-            0
-        };
-        #[cfg(not(target_arch = "x86_64"))]
-        let done = 0;
-        for (d, &s) in dst[done..k].iter_mut().zip(&src[done..]) {
-            *d = to_bf16(s);
-        }
-        dst[k..].fill(0);
-    }
-    out[m * kp..padded_rows(m) * kp].fill(0);
+    assert!(a.len() >= m * k && out.len() >= padded_rows(m) * row_words(k), "convert_rows: shapes");
+    // SAFETY: both ranges inside the slices by the assert; they do not overlap (one shared
+    // and one exclusive borrow).
+    unsafe { convert_raw(m, k, a.as_ptr(), out.as_mut_ptr()) }
 }
 
-/// The first `32·⌊len/32⌋` values of `src` into `dst`; returns how many.
+/// Floats a tile needs to hold `m × k` gathered floats and, converted in place, their
+/// [`convert_in_place`] words.
+pub fn tile_floats(m: usize, k: usize) -> usize {
+    (m * k).max((padded_rows(m) * row_words(k)).div_ceil(2))
+}
+
+/// [`convert_rows`] in place: the `m × k` floats at the start of `buf` (at least
+/// [`tile_floats`] long) become its first `padded_rows(m) · row_words(k)` bf16 words, which are
+/// returned. No second tile is needed: each word lands at or below the bytes of floats already
+/// read (word `(r, j)` ends at byte `2(r·kp + j) + 2`, float `(r, j)` starts at `4(r·k + j)`,
+/// `kp ≤ k + 1`), and the vector body reads its 32 floats before it writes their 32 words.
+pub fn convert_in_place(m: usize, k: usize, buf: &mut [f32]) -> &mut [u16] {
+    let words = padded_rows(m) * row_words(k);
+    assert!(buf.len() >= tile_floats(m, k), "convert_in_place: shapes");
+    let p = buf.as_mut_ptr();
+    // SAFETY: inside `buf` by the assert; every write is to bytes already read (above), and
+    // both pointers come from the one exclusive borrow.
+    unsafe {
+        convert_raw(m, k, p, p as *mut u16);
+        std::slice::from_raw_parts_mut(p as *mut u16, words)
+    }
+}
+
+/// # Safety
+/// `src` valid for `m·k` floats, `dst` for `padded_rows(m)·row_words(k)` words; where they
+/// overlap, `dst` may only start at `src` (see [`convert_in_place`]).
+unsafe fn convert_raw(m: usize, k: usize, src: *const f32, dst: *mut u16) {
+    let kp = row_words(k);
+    let vector = available();
+    for r in 0..m {
+        let (s, d) = (src.add(r * k), dst.add(r * kp));
+        #[cfg(target_arch = "x86_64")]
+        let done = if vector { convert_row_avx512(s, d, k) } else { 0 };
+        #[cfg(not(target_arch = "x86_64"))]
+        let done = { let _ = vector; 0 };
+        for j in done..k {
+            let v = s.add(j).read();
+            d.add(j).write(to_bf16(v));
+        }
+        for j in k..kp {
+            d.add(j).write(0);
+        }
+    }
+    for w in m * kp..padded_rows(m) * kp {
+        dst.add(w).write(0);
+    }
+}
+
+/// The first `32·⌊len/32⌋` of `len` values at `src` into `dst`; returns how many.
+///
+/// # Safety
+/// As [`convert_raw`]'s, for one row.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512bf16")]
-fn convert_row_avx512(src: &[f32], dst: &mut [u16]) -> usize {
-    let n = src.len().min(dst.len()) / 32 * 32;
+unsafe fn convert_row_avx512(src: *const f32, dst: *mut u16, len: usize) -> usize {
+    let n = len / 32 * 32;
     for i in (0..n).step_by(32) {
-        // SAFETY: i + 32 <= n <= both lengths.
-        unsafe {
-            let lo = _mm512_loadu_ps(src.as_ptr().add(i));
-            let hi = _mm512_loadu_ps(src.as_ptr().add(i + 16));
-            // The second operand fills the low half.
-            let v: __m512i = std::mem::transmute(_mm512_cvtne2ps_pbh(hi, lo));
-            _mm512_storeu_si512(dst.as_mut_ptr().add(i) as *mut __m512i, v);
-        }
+        let lo = _mm512_loadu_ps(src.add(i));
+        let hi = _mm512_loadu_ps(src.add(i + 16));
+        // The second operand fills the low half.
+        let v: __m512i = std::mem::transmute(_mm512_cvtne2ps_pbh(hi, lo));
+        _mm512_storeu_si512(dst.add(i) as *mut __m512i, v);
     }
     n
 }
@@ -347,6 +381,14 @@ mod tests {
             assert_eq!(out[r * kp + k], 0, "k padding");
         }
         assert!(out[m * kp..].iter().all(|&x| x == 0), "row padding");
+        // In place, rows of odd and even length: the same words.
+        for (m, k) in [(m, k), (3, 1), (7, 64), (1, 33)] {
+            let mut buf = vec![0.0f32; tile_floats(m, k)];
+            buf[..m * k].copy_from_slice(&v[..m * k]);
+            let mut want = vec![0u16; padded_rows(m) * row_words(k)];
+            convert_rows(m, k, &v[..m * k], &mut want);
+            assert_eq!(convert_in_place(m, k, &mut buf), &want[..], "{m}×{k} in place");
+        }
     }
 
     #[test]

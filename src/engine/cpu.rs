@@ -320,13 +320,6 @@ impl Tile<'_> {
     }
 }
 
-impl Tile<'_> {
-    /// The first `words` bf16 words of the tile (in its floats, two words each).
-    fn get_bf16(&mut self, words: usize) -> &mut [u16] {
-        &mut bytemuck::cast_slice_mut::<f32, u16>(self.get(words.div_ceil(2)))[..words]
-    }
-}
-
 impl Drop for Tile<'_> {
     fn drop(&mut self) {
         let v = std::mem::take(&mut self.v);
@@ -351,8 +344,6 @@ pub struct CpuEngine<'a> {
     /// Per stage, under [`Precision::Bf16`]: the conv's weights packed once for the bf16 GEMM,
     /// where that conv runs on it ([`uses_bf16`]).
     bf16: Vec<Option<Bf16Conv>>,
-    /// The bf16 copies of the gather tiles (half their bytes), under [`Precision::Bf16`].
-    tiles16: Tiles,
 }
 
 /// A conv's weights for [`bf16::matmul`]: the forward `(TAPS·cin) × cout` and the backward
@@ -390,7 +381,6 @@ impl<'a> CpuEngine<'a> {
             merge_tiles: true,
             precision: Precision::F32,
             bf16: Vec::new(),
-            tiles16: Tiles::default(),
         };
         e.recompute = (0..e.blocks().len()).map(|b| b == 0 && e.block_floats(b) > RECOMPUTE_FIRST_BLOCK_FLOATS).collect();
         Ok(e)
@@ -539,24 +529,10 @@ impl<'a> CpuEngine<'a> {
             .max()
             .unwrap_or(0)
             * rayon::current_num_threads();
-        // Their bf16 copies (in floats: half the words), one per worker.
-        let tile16 = net.stages[..depth]
-            .iter()
-            .enumerate()
-            .filter_map(|(i, s)| match s {
-                Stage::Conv { conv, .. } if self.bf16_of(i).is_some() => {
-                    let words = |k: usize| bf16::padded_rows(max_tile_rows(k, self.merge_tiles)) * bf16::row_words(k);
-                    Some(words(TAPS * conv.cin).max(words(TAPS * conv.cout)).div_ceil(2))
-                }
-                _ => None,
-            })
-            .max()
-            .unwrap_or(0)
-            * rayon::current_num_threads();
         // Recycled buffers: at most one of each small size.
         let small: usize =
             (0..depth).flat_map(|i| [size(i), input_of(i), self.taps_first_floats(i)]).filter(|&f| f <= self.buffers.big_above).sum();
-        (peak + tile + tile16 + small) * std::mem::size_of::<f32>()
+        (peak + tile + small) * std::mem::size_of::<f32>()
     }
 
     /// The most activation/gradient floats [`Engine::loss_grad`] holds at once (the replay
@@ -743,7 +719,7 @@ impl<'a> CpuEngine<'a> {
     }
 
     /// A conv's output (bias and ReLU included); with `bf16`, its GEMM in bf16 (the gathered
-    /// tile converted, [`bf16::matmul`] with the packed weights).
+    /// tile converted in place, [`bf16::matmul`] with the packed weights).
     fn conv_forward(&self, level: usize, x: &[f32], conv: &PackedConv, bf16: Option<&Bf16Conv>) -> Vec<f32> {
         let (cin, cout) = (conv.cin, conv.cout);
         let n = self.domain.count(level);
@@ -751,19 +727,16 @@ impl<'a> CpuEngine<'a> {
         let tiles = row_tiles(n, k, cout, self.merge_tiles);
         let mut y = self.buffers.take_overwritten(n * cout);
         let parts = split_tiles(&mut y, &tiles, cout);
-        let lend = || (self.tiles.lend(), self.tiles16.lend());
-        parts.into_par_iter().zip(&tiles).for_each_init(lend, |(tile, tile16), (yc, &(r0, m, blocks))| {
-            let a = tile.get(m * k);
-            self.domain.gather_forward(level, x, cin, r0, a);
+        parts.into_par_iter().zip(&tiles).for_each_init(|| self.tiles.lend(), |tile, (yc, &(r0, m, blocks))| {
+            // With bf16, room for the tile's words too (converted in place; no more for 5 rows
+            // and up).
+            let a = tile.get(if bf16.is_some() { bf16::tile_floats(m, k) } else { m * k });
+            self.domain.gather_forward(level, x, cin, r0, &mut a[..m * k]);
             for row in yc.chunks_exact_mut(cout) {
                 row.copy_from_slice(&conv.bias);
             }
             match bf16 {
-                Some(w) => {
-                    let a16 = tile16.get_bf16(bf16::padded_rows(m) * bf16::row_words(k));
-                    bf16::convert_rows(m, k, a, a16);
-                    bf16::matmul(m, a16, &w.forward, yc, true, blocks);
-                }
+                Some(w) => bf16::matmul(m, bf16::convert_in_place(m, k, a), &w.forward, yc, true, blocks),
                 None => matmul_col_blocks(m, cout, k, a, &conv.forward, yc, true, blocks),
             }
             for v in yc.iter_mut() {
@@ -785,16 +758,11 @@ impl<'a> CpuEngine<'a> {
         let tiles = row_tiles(n, k, cin, self.merge_tiles);
         let mut dx = self.buffers.take_overwritten(n * cin);
         let parts = split_tiles(&mut dx, &tiles, cin);
-        let lend = || (self.tiles.lend(), self.tiles16.lend());
-        parts.into_par_iter().zip(&tiles).for_each_init(lend, |(tile, tile16), (dc, &(r0, m, blocks))| {
-            let b = tile.get(m * k);
-            self.domain.gather_backward(level, dz, cout, r0, b);
+        parts.into_par_iter().zip(&tiles).for_each_init(|| self.tiles.lend(), |tile, (dc, &(r0, m, blocks))| {
+            let b = tile.get(if bf16.is_some() { bf16::tile_floats(m, k) } else { m * k });
+            self.domain.gather_backward(level, dz, cout, r0, &mut b[..m * k]);
             match bf16 {
-                Some(w) => {
-                    let b16 = tile16.get_bf16(bf16::padded_rows(m) * bf16::row_words(k));
-                    bf16::convert_rows(m, k, b, b16);
-                    bf16::matmul(m, b16, &w.backward, dc, false, blocks);
-                }
+                Some(w) => bf16::matmul(m, bf16::convert_in_place(m, k, b), &w.backward, dc, false, blocks),
                 None => matmul_col_blocks(m, cin, k, b, &conv.backward, dc, false, blocks),
             }
         });
