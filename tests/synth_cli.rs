@@ -143,3 +143,49 @@ fn bad_inputs_exit_2_and_write_nothing() {
     a.extend(["--layers".into(), "block1_conv9".into()]);
     refused(a, &out, "block1_conv9");
 }
+
+#[test]
+fn precision_bf16_is_refused_where_it_cannot_run_and_never_resumed_in_f32() {
+    use surftex::engine::Precision;
+    use surftex::synth::{check_precision, engine_choice::EngineChoice};
+    // The decision, with the CPU feature injected: bf16 needs avx512_bf16 and the CPU engine.
+    for e in [EngineChoice::Auto, EngineChoice::Cpu, EngineChoice::Gpu] {
+        assert!(check_precision(Precision::F32, e, false).is_ok());
+        let err = check_precision(Precision::Bf16, e, false).unwrap_err().to_string();
+        assert!(err.contains("--precision"), "{err}");
+        if e != EngineChoice::Gpu {
+            assert!(err.contains("avx512_bf16"), "{err}");
+            assert!(check_precision(Precision::Bf16, e, true).is_ok());
+        }
+    }
+    assert!(check_precision(Precision::Bf16, EngineChoice::Gpu, true).unwrap_err().to_string().contains("--precision"));
+
+    let Some(w) = default_weights() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let style = asset("styles/pebbles.jpg");
+    let out = tmp.path().join("out");
+    let args = |steps: &str, precision: &str, extra: &[&str]| {
+        let mut v = vec![s(tables()).to_string(), s(&style).to_string(), "--weights".into(), s(&w).to_string(), "--steps".into(),
+                         steps.to_string(), "--out".into(), s(&out).to_string(), "--quiet".into(), "--precision".into(), precision.into()];
+        v.extend(extra.iter().map(|x| x.to_string()));
+        v
+    };
+    // The binary, on any CPU: bf16 with the GPU engine, exit 2 before anything is written.
+    refused(args("2", "bf16", &["--engine", "gpu"]), &out, "--precision");
+    if !surftex::engine::bf16::available() {
+        // This CPU: refused up front, naming the option and the feature.
+        refused(args("2", "bf16", &[]), &out, "avx512_bf16");
+        return;
+    }
+    let j = json(&synth(&args("3", "bf16", &["--engine", "cpu"]).iter().map(String::as_str).collect::<Vec<_>>()));
+    assert_eq!(j["precision"], "bf16");
+    assert!(j["final_loss"].as_f64().unwrap().is_finite());
+    // Its checkpoint is another run's for f32: refused, not continued in another arithmetic.
+    let o = synth(&args("5", "f32", &["--engine", "cpu", "--resume"]).iter().map(String::as_str).collect::<Vec<_>>());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("checkpoint is from another run"), "{err}");
+    // And continued in bf16.
+    let j = json(&synth(&args("5", "bf16", &["--engine", "cpu", "--resume"]).iter().map(String::as_str).collect::<Vec<_>>()));
+    assert_eq!((j["steps"].as_u64(), j["steps_run"].as_u64()), (Some(5), Some(2)));
+}

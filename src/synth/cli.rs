@@ -136,6 +136,28 @@ pub struct Args {
     /// f32 reference path only, the same results; for comparisons).
     #[arg(long, value_enum, default_value_t = GpuPathsArg::Auto)]
     pub gpu_paths: GpuPathsArg,
+    /// The CPU engine's conv arithmetic: f32, or bf16 (the GEMMs of the convs with 64 input
+    /// channels or more on bf16 operands, accumulated in f32; needs a CPU with avx512_bf16,
+    /// refused otherwise and with --engine gpu; faster where the CPU's bf16 dot product is,
+    /// see docs/synth.md). The final loss is reported by the f32 engine either way.
+    #[arg(long, value_enum, default_value_t = PrecisionArg::F32)]
+    pub precision: PrecisionArg,
+}
+
+/// `--precision`'s values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum PrecisionArg {
+    F32,
+    Bf16,
+}
+
+impl From<PrecisionArg> for crate::engine::Precision {
+    fn from(a: PrecisionArg) -> Self {
+        match a {
+            PrecisionArg::F32 => Self::F32,
+            PrecisionArg::Bf16 => Self::Bf16,
+        }
+    }
 }
 
 /// `--gpu-paths`' values.
@@ -286,6 +308,7 @@ pub fn main(args: Args) -> Result<super::Outcome> {
     }
     opts.gpu_memory_mb = args.gpu_memory;
     opts.gpu_plain = args.gpu_paths == GpuPathsArg::Plain;
+    opts.precision = args.precision.into();
     if args.quiet {
         run_with(&opts, &crate::stage::Silent)
     } else {

@@ -37,7 +37,7 @@ pub mod ties;
 pub mod style_sampling;
 
 use crate::atomic;
-use crate::engine::{Content, CpuEngine, Domain, Engine, Gram, LayerSet, Loss, Network, Objective};
+use crate::engine::{Content, CpuEngine, Domain, Engine, Gram, LayerSet, Loss, Network, Objective, Precision};
 use crate::error::{Error, Result};
 use crate::precompute::Precompute;
 use crate::weights::Vgg;
@@ -99,6 +99,27 @@ pub struct Options {
     /// The GPU engine on its plain f32 path only (`--gpu-paths plain`), not the faster paths
     /// the adapter's capabilities allow.
     pub gpu_plain: bool,
+    /// The CPU engine's conv arithmetic (`--precision`; [`check_precision`]). The final loss
+    /// a run reports is the f32 engine's either way.
+    pub precision: Precision,
+}
+
+/// Whether `precision` can run with `engine` on a CPU with (`cpu_has_bf16`) or without the
+/// `avx512_bf16` instructions; bf16 is refused up front (input error on `--precision`, exit 2)
+/// on a CPU without them and with `--engine gpu` (the GPU engine computes in f32; `auto` then
+/// keeps the CPU engine).
+pub fn check_precision(precision: Precision, engine: engine_choice::EngineChoice, cpu_has_bf16: bool) -> Result<()> {
+    match precision {
+        Precision::F32 => Ok(()),
+        Precision::Bf16 if engine == engine_choice::EngineChoice::Gpu => {
+            Err(Error::input("--precision", "bf16 is the CPU engine's path (the GPU engine computes in f32): use --engine cpu or auto"))
+        }
+        Precision::Bf16 if !cpu_has_bf16 => Err(Error::input(
+            "--precision",
+            "bf16 needs the CPU feature avx512_bf16 (AVX-512 BF16), which this CPU lacks: use --precision f32",
+        )),
+        Precision::Bf16 => Ok(()),
+    }
 }
 
 /// The optimizer of a scale.
@@ -167,6 +188,7 @@ impl Options {
             lbfgs_fit: true,
             gpu_memory_mb: None,
             gpu_plain: false,
+            precision: Precision::F32,
         }
     }
 }
@@ -198,6 +220,8 @@ pub struct Outcome {
     pub seam_ratio: f64,
     /// The engine that ran ("cpu" or "gpu") and, for the GPU, its adapter.
     pub engine: String,
+    /// The CPU engine's conv arithmetic ("f32" or "bf16", `--precision`).
+    pub precision: String,
     pub adapter: Option<String>,
     /// Device memory the GPU engine held (MiB, the largest scale's).
     pub gpu_memory_mb: Option<f64>,
@@ -242,6 +266,7 @@ impl Outcome {
             "content": self.content,
             "seam_ratio": if self.seam_ratio.is_finite() { serde_json::json!(self.seam_ratio) } else { serde_json::Value::Null },
             "engine": self.engine,
+            "precision": self.precision,
             "adapter": self.adapter,
             "gpu_memory_mb": self.gpu_memory_mb,
             "recomputed_blocks": self.recomputed_blocks,
@@ -450,6 +475,11 @@ fn fingerprint(opts: &Options, pre: &Precompute, layers: &[String], content: Opt
         k.str("optimizer", &names.join(","));
         k.u64("lbfgs_memory", opts.lbfgs_memory as u64);
     }
+    // Another arithmetic is another run: a bf16 checkpoint is not continued in f32 or back (an
+    // f32 run keeps its earlier print).
+    if opts.precision != Precision::F32 {
+        k.str("precision", opts.precision.name());
+    }
     // Free border texels optimize another function: such a run never resumes a tied one.
     if opts.untied {
         k.str("border", "free");
@@ -495,6 +525,7 @@ pub fn run(opts: &Options) -> Result<Outcome> {
 /// steps (position, loss) and status lines (engine, scale changes) go to `progress`.
 pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result<Outcome> {
     let start = Instant::now();
+    check_precision(opts.precision, opts.engine, crate::engine::bf16::available())?;
     crate::cli::require_utf8("--out", &opts.out)?;
     let pre = Precompute::open(&opts.precompute)?;
     let vgg = Vgg::load(&opts.weights)?;
@@ -578,6 +609,8 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
             return Err(Error::input("--engine", "gpu: style transfer (--content) runs on the CPU engine only (use --engine cpu or auto)"))
         }
         (true, _) => engine_choice::EngineChoice::Cpu,
+        // bf16 is the CPU engine's (check_precision refused `gpu`).
+        (false, _) if opts.precision == Precision::Bf16 => engine_choice::EngineChoice::Cpu,
         (false, e) => e,
     };
     let mut targets = Vec::with_capacity(plan.len());
@@ -602,7 +635,7 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
         if c.fingerprint != print || c.scale >= plan.len() || c.texels.len() != count(c.scale) * 3 {
             return Err(Error::input(
                 &ckpt_path,
-                "checkpoint is from another run (different precompute, style, weights, layers, seed, lr or scales)",
+                "checkpoint is from another run (different precompute, style, weights, layers, seed, lr, scales or precision)",
             ));
         }
         if c.step > total {
@@ -653,6 +686,7 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
             None => {
                 let mut cpu = CpuEngine::new(&net, Domain::Surface(tables_k.clone()))?;
                 cpu.set_recompute(&recompute[k]);
+                cpu.set_precision(opts.precision)?;
                 engine_choice::Built::Cpu(cpu)
             }
         };
@@ -760,7 +794,11 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
     let steps_run = state.step - first_step;
     let tables = pre.tables();
 
-    // The loss of the texture actually written (the log holds the loss before each update).
+    // The loss of the texture actually written (the log holds the loss before each update), by
+    // the f32 engine whatever `--precision` ran: runs of either precision compare by it.
+    if let engine_choice::Built::Cpu(c) = &mut engine {
+        c.set_precision(Precision::F32)?;
+    }
     let final_targets = targets.last().expect("one scale at least");
     let (final_loss, final_parts) = match content_targets.as_ref().zip(opts.content.as_ref()) {
         Some((f, c)) => {
@@ -828,6 +866,7 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
         content: content_json,
         seam_ratio,
         engine: engine.name().to_string(),
+        precision: opts.precision.name().to_string(),
         adapter: gpu_ctx.as_ref().filter(|_| engine.name() == "gpu").map(|c| c.adapter_name()),
         gpu_memory_mb,
         recomputed_blocks: recompute.last().map_or(Vec::new(), |r| (0..r.len()).filter(|&b| r[b]).collect()),
