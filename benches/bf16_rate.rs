@@ -1,4 +1,4 @@
-//! Why the CPU engine has no bf16 path (docs/synth.md): the multiply-add rate of the
+//! Whether the CPU engine's bf16 path (`synth --precision bf16`, docs/synth.md) can pay: the multiply-add rate of the
 //! `avx512_bf16` dot product (`_mm512_dpbf16_ps`, 32 bf16 products per instruction) against the
 //! f32 FMA (`_mm512_fmadd_ps`, 16) on this CPU, 12 independent accumulators each so that the
 //! rate is the issue rate, not the latency. Prints one JSON line: G multiply-adds per CPU second
