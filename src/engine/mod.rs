@@ -8,6 +8,8 @@
 //!   `block{b}_conv{i}` / `block{b}_pool`) and the chosen layer set.
 //! - [`cpu`]: the native engine: gather-into-a-tile + GEMM convolutions, tiled so no full im2col
 //!   is ever built, exact backward through the transposed tables (a gather, no scatter races).
+//! - [`bf16`]: the opt-in bf16 GEMM of the CPU engine's convs ([`Precision::Bf16`], needs
+//!   `avx512_bf16`): f32 → bf16 conversion, weights packed once, the AVX-512 BF16 micro-kernel.
 //! - [`gram`]: Gram matrices, the loss and its gradient w.r.t. the features.
 //! - [`content`]: the style-transfer content term (feature MSE) and its gradient.
 //! - [`gpu`]: the same network, loss, backward and Adam in wgpu compute shaders.
