@@ -95,7 +95,7 @@ impl PackedB {
     /// Element (i, j) as the kernel reads it (for tests).
     pub fn get(&self, i: usize, j: usize) -> u16 {
         let w = self.data[((j / NR) * self.pairs + i / 2) * NR + j % NR];
-        (if i % 2 == 0 { w } else { w >> 16 }) as u16
+        (if i.is_multiple_of(2) { w } else { w >> 16 }) as u16
     }
 }
 
@@ -297,11 +297,12 @@ unsafe fn kernel(kc: usize, a: *const u32, lda: usize, b: *const u32, c: *mut f3
     }
     for p in 0..kc {
         let bp = b.add(p * NR) as *const __m512i;
-        let bv: [__m512bh; 4] = [
-            std::mem::transmute(_mm512_loadu_si512(bp)),
-            std::mem::transmute(_mm512_loadu_si512(bp.add(1))),
-            std::mem::transmute(_mm512_loadu_si512(bp.add(2))),
-            std::mem::transmute(_mm512_loadu_si512(bp.add(3))),
+        type Bh = __m512bh;
+        let bv: [Bh; 4] = [
+            std::mem::transmute::<__m512i, Bh>(_mm512_loadu_si512(bp)),
+            std::mem::transmute::<__m512i, Bh>(_mm512_loadu_si512(bp.add(1))),
+            std::mem::transmute::<__m512i, Bh>(_mm512_loadu_si512(bp.add(2))),
+            std::mem::transmute::<__m512i, Bh>(_mm512_loadu_si512(bp.add(3))),
         ];
         for (r, row) in acc.iter_mut().enumerate() {
             let av: __m512bh = std::mem::transmute(_mm512_set1_epi32(*a.add(r * lda + p) as i32));
