@@ -8,6 +8,8 @@
 //!   `block{b}_conv{i}` / `block{b}_pool`) and the chosen layer set.
 //! - [`cpu`]: the native engine: gather-into-a-tile + GEMM convolutions, tiled so no full im2col
 //!   is ever built, exact backward through the transposed tables (a gather, no scatter races).
+//! - [`bf16`]: the opt-in bf16 GEMM of the CPU engine's convs ([`Precision::Bf16`], needs
+//!   `avx512_bf16`): f32 → bf16 conversion, weights packed once, the AVX-512 BF16 micro-kernel.
 //! - [`gram`]: Gram matrices, the loss and its gradient w.r.t. the features.
 //! - [`content`]: the style-transfer content term (feature MSE) and its gradient.
 //! - [`gpu`]: the same network, loss, backward and Adam in wgpu compute shaders.
@@ -15,6 +17,7 @@
 //! Features are row-major `locations × channels` f32 throughout: a tap gathers one contiguous
 //! row, and Gram = FᵀF is one GEMM.
 
+pub mod bf16;
 pub mod content;
 pub mod cpu;
 pub mod domain;
@@ -29,7 +32,29 @@ pub use domain::Domain;
 pub use gram::Gram;
 pub use network::{LayerSet, Network};
 
+
 use crate::error::Result;
+
+/// The arithmetic of the CPU engine's convolutions (`synth --precision`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Precision {
+    /// f32 throughout (the default, the reference's results).
+    #[default]
+    F32,
+    /// The GEMMs of the convs with 64 input channels or more, forward and input-gradient, on
+    /// bf16 operands with f32 accumulation ([`bf16`]; needs `avx512_bf16`). The first conv,
+    /// the Grams, pooling and the optimizer stay f32.
+    Bf16,
+}
+
+impl Precision {
+    pub fn name(self) -> &'static str {
+        match self {
+            Precision::F32 => "f32",
+            Precision::Bf16 => "bf16",
+        }
+    }
+}
 
 /// The loss of one evaluation: `total = style + content`. `style` is the mean over the style
 /// layers of the Gram MSE; `per_layer` holds each style layer's term (already divided by the
