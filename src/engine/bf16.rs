@@ -16,6 +16,7 @@
 //!   the blocks, tiles or thread count: k is cut into blocks of [`KC`] by `k` alone, and each
 //!   block's sum is added to C in k order, so the result is bit-identical whatever the threads.
 
+use super::gemm::Out;
 #[cfg(target_arch = "x86_64")]
 use std::arch::x86_64::*;
 
@@ -183,14 +184,6 @@ unsafe fn convert_row_avx512(src: *const f32, dst: *mut u16, len: usize) -> usiz
     }
     n
 }
-
-/// The output's base pointer, shared by tasks that write disjoint column ranges of it.
-#[derive(Clone, Copy)]
-struct Out(*mut f32);
-// SAFETY: only used by `matmul`, where every task writes its own columns of an exclusively
-// borrowed output.
-unsafe impl Send for Out {}
-unsafe impl Sync for Out {}
 
 /// `c (m × b.n, row-major f32) = [c +] a · b`, `a` the bf16 rows of [`convert_rows`] (`m` rows
 /// of `row_words(b.k)` words, padded to [`padded_rows`]). The columns are cut into `blocks`

@@ -728,17 +728,11 @@ impl<'a> CpuEngine<'a> {
         let mut y = self.buffers.take_overwritten(n * cout);
         let parts = split_tiles(&mut y, &tiles, cout);
         parts.into_par_iter().zip(&tiles).for_each_init(|| self.tiles.lend(), |tile, (yc, &(r0, m, blocks))| {
-            // With bf16, room for the tile's words too (converted in place; no more for 5 rows
-            // and up).
-            let a = tile.get(if bf16.is_some() { bf16::tile_floats(m, k) } else { m * k });
-            self.domain.gather_forward(level, x, cin, r0, &mut a[..m * k]);
             for row in yc.chunks_exact_mut(cout) {
                 row.copy_from_slice(&conv.bias);
             }
-            match bf16 {
-                Some(w) => bf16::matmul(m, bf16::convert_in_place(m, k, a), &w.forward, yc, true, blocks),
-                None => matmul_col_blocks(m, cout, k, a, &conv.forward, yc, true, blocks),
-            }
+            let gather = |a: &mut [f32]| self.domain.gather_forward(level, x, cin, r0, a);
+            tile_product(tile, m, cout, k, gather, &conv.forward, bf16.map(|w| &w.forward), yc, true, blocks);
             for v in yc.iter_mut() {
                 *v = v.max(0.0);
             }
@@ -759,12 +753,8 @@ impl<'a> CpuEngine<'a> {
         let mut dx = self.buffers.take_overwritten(n * cin);
         let parts = split_tiles(&mut dx, &tiles, cin);
         parts.into_par_iter().zip(&tiles).for_each_init(|| self.tiles.lend(), |tile, (dc, &(r0, m, blocks))| {
-            let b = tile.get(if bf16.is_some() { bf16::tile_floats(m, k) } else { m * k });
-            self.domain.gather_backward(level, dz, cout, r0, &mut b[..m * k]);
-            match bf16 {
-                Some(w) => bf16::matmul(m, bf16::convert_in_place(m, k, b), &w.backward, dc, false, blocks),
-                None => matmul_col_blocks(m, cin, k, b, &conv.backward, dc, false, blocks),
-            }
+            let gather = |b: &mut [f32]| self.domain.gather_backward(level, dz, cout, r0, b);
+            tile_product(tile, m, cin, k, gather, &conv.backward, bf16.map(|w| &w.backward), dc, false, blocks);
         });
         dx
     }
@@ -801,6 +791,31 @@ impl<'a> CpuEngine<'a> {
         });
         self.buffers.give(prod);
         dx
+    }
+}
+
+/// One row tile of a conv's product: `gather` fills the tile's `m × k` floats, then
+/// `out (m × n) [+]= tile · w (k × n)` in f32, or, with `w16` (the same weights packed for
+/// [`bf16::matmul`]), with the tile converted to bf16 in place (the tile is lent that much
+/// longer where the words need it: [`bf16::tile_floats`], no more for 5 rows and up).
+#[allow(clippy::too_many_arguments)]
+fn tile_product(
+    tile: &mut Tile<'_>,
+    m: usize,
+    n: usize,
+    k: usize,
+    gather: impl FnOnce(&mut [f32]),
+    w: &[f32],
+    w16: Option<&PackedB>,
+    out: &mut [f32],
+    accumulate: bool,
+    blocks: usize,
+) {
+    let a = tile.get(if w16.is_some() { bf16::tile_floats(m, k) } else { m * k });
+    gather(&mut a[..m * k]);
+    match w16 {
+        Some(w16) => bf16::matmul(m, bf16::convert_in_place(m, k, a), w16, out, accumulate, blocks),
+        None => matmul_col_blocks(m, n, k, a, w, out, accumulate, blocks),
     }
 }
 

@@ -54,9 +54,9 @@ pub fn col_blocks(row_tiles: usize, cols: usize) -> usize {
 
 /// The output's base pointer, shared by tasks that write disjoint column ranges of it.
 #[derive(Clone, Copy)]
-struct Out(*mut f32);
-// SAFETY: only used by the column-block products below, where every task writes its own
-// columns of an exclusively borrowed output.
+pub(super) struct Out(pub(super) *mut f32);
+// SAFETY: only used by the column-block products below and `bf16::matmul`'s, where every task
+// writes its own columns of an exclusively borrowed output.
 unsafe impl Send for Out {}
 unsafe impl Sync for Out {}
 

@@ -32,7 +32,6 @@ pub use domain::Domain;
 pub use gram::Gram;
 pub use network::{LayerSet, Network};
 
-
 use crate::error::Result;
 
 /// The arithmetic of the CPU engine's convolutions (`synth --precision`).
