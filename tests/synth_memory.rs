@@ -19,9 +19,8 @@ fn predicted_activation_peak_is_the_engines_high_water_mark() {
     for layers in [LayerSet::All, LayerSet::Named(vec!["block2_conv1".into(), "block1_pool".into()])] {
         let net = Network::new(&vgg, &layers, "test").unwrap();
         let plans: [&[bool]; 5] = [&[], &[true; 5], &[false, true], &[true, false, true], &[false, false, false, true, true]];
-        // Big buffers (kept for reuse, across steps too, within the big ones' own peak): by
-        // default none at this size; with every buffer over 100 floats big, live and kept ones
-        // must stay inside that peak.
+        // Big buffers (kept for reuse until the next big take): by default none at this size;
+        // with every buffer over 100 floats big, the kept ones must stay inside the peak too.
         for (plan, big) in plans.iter().flat_map(|p| [(p, None), (p, Some(100))]) {
             let mut engine = CpuEngine::new(&net, Domain::Surface(tables.view())).unwrap();
             engine.set_recompute(plan);
@@ -37,13 +36,7 @@ fn predicted_activation_peak_is_the_engines_high_water_mark() {
             }
             let peak = engine.activation_peak_floats();
             assert_eq!(engine.high_water_floats(), peak, "plan {plan:?}, big {big:?}");
-            let big_peak = engine.big_peak_floats();
-            assert!(big_peak <= peak);
-            if big.is_some() {
-                assert!(big_peak > 0, "plan {plan:?}: some buffers are big");
-            }
-            let held = engine.held_high_water_floats();
-            assert!(held <= big_peak, "plan {plan:?}, big {big:?}: {held} held > {big_peak}");
+            assert!(engine.held_high_water_floats() <= peak, "plan {plan:?}, big {big:?}: {} held > {peak}", engine.held_high_water_floats());
             assert!(engine.peak_bytes() >= peak * 4);
         }
     }

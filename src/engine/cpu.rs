@@ -104,29 +104,22 @@ const POOL_MAX_FLOATS: usize = 4 << 20;
 const RECOMPUTE_FIRST_BLOCK_FLOATS: usize = 64 << 20;
 
 /// Activation buffers kept across steps: every step needs the same sizes again, and reusing
-/// them saves the page faults and zeroing of fresh large allocations. Counts the floats handed
-/// out and not yet given back, the floats of the big buffers kept for reuse, and their
-/// high-water marks ([`Counts`]; what [`CpuEngine::peak_bytes`] predicts, checked by a test).
+/// them saves the page faults and zeroing of fresh large allocations (~8% of a step).
+/// Counts the floats handed out and not yet given back, the floats of the big buffers kept
+/// for reuse, and their high-water marks ([`Counts`]; what [`CpuEngine::peak_bytes`]
+/// predicts, checked by a test).
 ///
-/// Big buffers (over `big_above` floats, [`POOL_MAX_FLOATS`]) are kept, across passes too, as
-/// long as they and the live big ones stay within the plan's peak of big buffers
-/// ([`Pool::limit`], [`CpuEngine::big_peak_floats`]): a take that would lift them over it
-/// frees kept ones first (the one that covers the excess with the least to spare,
-/// else the largest, until it fits). A big take reuses a kept buffer of any size, resized to
-/// exactly its length (one of the same size first, else the smallest larger one, else the
-/// largest): a big buffer is a mapping of its own ([`map_big_allocations`]), and glibc's
-/// `realloc` of one is an `mremap` that keeps the pages already faulted in, unmapping the tail
-/// of a shrunk one or adding only the missing pages to a grown one, with no copy. So the
-/// memory the big buffers hold is never more than their own peak in the plan (small buffers
-/// are pooled and never freed, so the process's peak is the same as without the reuse:
-/// keeping big ones up to the peak of *all* live floats raised it by the small buffers idle
-/// in the pool at other moments, 25 MiB at 1024²), and from the second step on almost no activation or gradient
-/// page is faulted and zeroed again: at 1024² that was ~10 % of a step on one thread
-/// (`init_pages_in_batches` in the profile, against < 1 % at 256², whose buffers are all
-/// small and pooled), where the earlier rule (keep a big buffer only until the next big take,
-/// reuse only one of its exact size, free all at the end of a step) still gave the whole
-/// forward pass fresh pages. [`Buffers::release_big`] frees what is kept, after the one-off
-/// passes and where a caller wants the memory back ([`CpuEngine::release_buffers`]).
+/// Big buffers (over `big_above` floats, [`POOL_MAX_FLOATS`]) are kept only until the next
+/// big one is taken: that take reuses one of exactly its size if there is one (the backward
+/// pass gives back an activation and takes a gradient of the same shape right after, at every
+/// conv whose input and output widths agree) and frees every other *before* anything new is
+/// allocated, so the memory they hold is never more than the live floats at some earlier
+/// moment, and a small take that would lift them over the replayed peak frees the kept ones
+/// first. The forward pass still takes fresh pages, most of the backward's buffers are reused:
+/// at 1024² a step's system time (page faults, kernel zeroing) fell by about 30%, its CPU time
+/// by ~9% (`benches/synth.rs scaling`, interleaved).
+/// Whatever is still kept is freed when a step ends ([`Buffers::release_big`]). That a freed
+/// big buffer really leaves the process is [`map_big_allocations`]'s part.
 struct Buffers {
     pool: Mutex<Pool>,
     /// Buffers of more floats than this are big ([`POOL_MAX_FLOATS`]; lowered by tests).
@@ -138,8 +131,8 @@ struct Pool {
     small: Vec<Vec<f32>>,
     big: Vec<Vec<f32>>,
     counts: Counts,
-    /// The plan's peak of big buffers ([`CpuEngine::big_peak_floats`], set before each pass):
-    /// the big ones, live and kept, are held within it.
+    /// The plan's peak ([`CpuEngine::activation_peak_floats`], set before each pass): a small
+    /// take that would lift `live + kept` over it frees the kept big buffers first.
     limit: usize,
 }
 
@@ -149,54 +142,10 @@ struct Counts {
     /// Handed out and not yet given back, and the most at once.
     live: usize,
     live_high: usize,
-    /// The big ones of `live`.
-    live_big: usize,
-    /// Capacity of the big buffers kept for reuse, and the most of `live_big + kept` at once:
-    /// the memory the big buffers really hold. (The small ones hold what they ever held: they
-    /// are never freed, so keeping big ones at the big buffers' own peak, not at the peak of
-    /// all live floats, adds nothing to the process's peak.)
+    /// Capacity of the big buffers kept for reuse, and the most of `live + kept` at once: the
+    /// memory the big buffers really hold.
     kept: usize,
     held_high: usize,
-}
-
-impl Pool {
-    /// Free kept big buffers until they and the live big ones are within [`Pool::limit`]: the
-    /// smallest one that covers the excess alone, else the largest, and again.
-    fn fit(&mut self) {
-        while self.counts.live_big + self.counts.kept > self.limit && !self.big.is_empty() {
-            let excess = self.counts.live_big + self.counts.kept - self.limit;
-            let caps = self.big.iter().map(Vec::capacity);
-            let covering = caps.clone().enumerate().filter(|&(_, c)| c >= excess).min_by_key(|&(_, c)| c);
-            let (i, _) = covering.or_else(|| caps.enumerate().max_by_key(|&(_, c)| c)).expect("a kept buffer");
-            self.counts.kept -= self.big.swap_remove(i).capacity();
-        }
-    }
-}
-
-/// Which kept big buffer serves a take of `len` floats: one of that capacity, else the smallest
-/// larger one (shrunk: no page of it faulted again), else the largest (grown: the fewest new
-/// pages).
-fn reuse_pick(big: &[Vec<f32>], len: usize) -> Option<usize> {
-    let caps = big.iter().map(Vec::capacity).enumerate();
-    caps.clone()
-        .filter(|&(_, c)| c >= len)
-        .min_by_key(|&(_, c)| c)
-        .or_else(|| caps.max_by_key(|&(_, c)| c))
-        .map(|(i, _)| i)
-}
-
-/// `v` (a big buffer, `len() == capacity()`) with exactly `len` floats of capacity, its
-/// allocation resized in place where the allocator can (an `mremap` for glibc's mapped
-/// blocks, see [`Buffers`]): the first floats keep their (finite) values, a grown tail is zero.
-fn resized(mut v: Vec<f32>, len: usize) -> Vec<f32> {
-    if v.capacity() > len {
-        v.truncate(len);
-        v.shrink_to_fit();
-    } else if v.capacity() < len {
-        v.reserve_exact(len - v.len());
-        v.resize(len, 0.0);
-    }
-    v
 }
 
 impl Default for Buffers {
@@ -225,57 +174,58 @@ impl Buffers {
         v.resize(len, 0.0);
         v
     }
-    /// A pooled buffer of capacity `len` or more (contents as left, finite; a big one of
-    /// exactly `len`, any grown part zero), else an empty one; counted as handed out.
+    /// A pooled buffer of capacity `len` or more (contents as left; a big one of exactly
+    /// `len`), else an empty one; counted as handed out.
     fn take_raw(&self, len: usize) -> Vec<f32> {
         let mut p = self.lock();
         let c = &mut p.counts;
         c.live += len;
         c.live_high = c.live_high.max(c.live);
         if len > self.big_above {
-            p.counts.live_big += len;
-            let pick = reuse_pick(&p.big, len);
-            let v = pick.map(|i| p.big.swap_remove(i));
-            if let Some(v) = &v {
-                p.counts.kept -= v.capacity();
-            }
-            // Room first: what `v` holds beyond `len` is given back by the resize below, what
-            // it lacks is added by it, after this.
-            p.fit();
+            let fits = p.big.iter().position(|v| v.capacity() == len);
+            let v = fits.map(|i| p.big.swap_remove(i));
+            // Every other kept one goes before a new one is allocated.
+            p.big.clear();
             let c = &mut p.counts;
-            c.held_high = c.held_high.max(c.live_big + c.kept);
+            c.kept = 0;
+            c.held_high = c.held_high.max(c.live);
             drop(p);
-            return match v {
-                Some(v) => resized(v, len),
-                None => huge_pages(Vec::with_capacity(len)),
-            };
+            return v.unwrap_or_else(|| huge_pages(Vec::with_capacity(len)));
         }
+        if p.counts.live + p.counts.kept > p.limit {
+            p.big.clear();
+            p.counts.kept = 0;
+        }
+        let c = &mut p.counts;
+        c.held_high = c.held_high.max(c.live + c.kept);
         let best = (0..p.small.len()).filter(|&i| p.small[i].capacity() >= len).min_by_key(|&i| p.small[i].capacity());
         match best {
             Some(i) => p.small.swap_remove(i),
             None => Vec::with_capacity(len),
         }
     }
-    /// Keep `v` for reuse (a big one within the plan's peak, see [`Buffers`]).
+    /// Keep `v` for reuse; a big one only until the next big take (see [`Buffers`]), so that
+    /// the memory of levels already done is really freed (the peak at high resolutions matters
+    /// more than their page faults).
     fn give(&self, v: Vec<f32>) {
         let mut p = self.lock();
         p.counts.live = p.counts.live.saturating_sub(v.len());
         if v.capacity() <= self.big_above {
             p.small.push(v);
         } else {
-            p.counts.live_big = p.counts.live_big.saturating_sub(v.len());
             p.counts.kept += v.capacity();
             p.big.push(v);
-            p.fit();
+            let c = &mut p.counts;
+            c.held_high = c.held_high.max(c.live + c.kept);
         }
     }
-    /// Free the big buffers kept for reuse.
+    /// Free the big buffers kept for reuse (at the end of a step).
     fn release_big(&self) {
         let mut p = self.lock();
         p.big.clear();
         p.counts.kept = 0;
     }
-    /// The most floats the big buffers, live and kept, may hold (see [`Pool::limit`]).
+    /// The most floats the kept big buffers may lift the held ones to (see [`Pool::limit`]).
     fn set_limit(&self, floats: usize) {
         self.lock().limit = floats;
     }
@@ -312,25 +262,18 @@ fn map_big_allocations(bytes: usize) {
 /// rows. With 4 KiB pages a 1024² level-0 activation (184 MB) takes ~45,000 faults and as many
 /// TLB entries; with huge pages about 90. Only where the system's THP mode is `madvise` or `always`
 /// (else a no-op); the contents, and so the results, are the same either way. The buffer's
-/// memory is what it was (a huge page only where a whole aligned 2 MiB lies inside the
-/// mapping, and each is written in full; the partial ones at its ends stay small pages).
-/// The advice covers the whole mapping, to its page-aligned ends, not only its aligned 2 MiB
-/// interior: advice on a part splits the mapping into three, and the kernel cannot grow a
-/// range of several mappings in place (`mremap` fails with `EFAULT`), so the resizing reuse
-/// of [`Buffers`] fell back to `realloc`'s copy, the old and the new buffer held at once.
+/// memory is what it was (each huge page lies inside the buffer and is written in full; the
+/// partial pages at its ends stay small).
 fn huge_pages(v: Vec<f32>) -> Vec<f32> {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     {
         const HUGE: usize = 2 << 20;
-        const PAGE: usize = 4 << 10;
         let bytes = v.capacity() * std::mem::size_of::<f32>();
         let start = v.as_ptr() as usize;
-        if (start + bytes) / HUGE * HUGE > start.next_multiple_of(HUGE) {
-            let (a, b) = (start / PAGE * PAGE, (start + bytes).next_multiple_of(PAGE));
-            // SAFETY: [a, b) is the pages `v`'s allocation lies in: for a block this big, its
-            // own mapping (the allocator's header shares the first page). MADV_HUGEPAGE only
-            // changes how the kernel backs pages, never their contents. A refusal (no THP, or
-            // pages that are not a mapping of their own) is harmless.
+        let (a, b) = (start.next_multiple_of(HUGE), (start + bytes) / HUGE * HUGE);
+        if b > a {
+            // SAFETY: [a, b) lies inside `v`'s own allocation; MADV_HUGEPAGE only changes how
+            // the kernel backs those pages, never their contents. A refusal (no THP) is harmless.
             unsafe {
                 libc::madvise(a as *mut libc::c_void, b - a, libc::MADV_HUGEPAGE);
             }
@@ -596,26 +539,12 @@ impl<'a> CpuEngine<'a> {
     /// behind [`CpuEngine::peak_bytes`]): the passes below step by step, each buffer taken or
     /// given back in the same order, the peak checked after every take.
     pub fn activation_peak_floats(&self) -> usize {
-        self.replay_peak(false)
-    }
-
-    /// The most floats of big buffers (those the engine maps and frees, see `Buffers`) live at
-    /// once in the same replay: what the big buffers kept for reuse are held within.
-    pub fn big_peak_floats(&self) -> usize {
-        self.replay_peak(true)
-    }
-
-    /// The replay of [`CpuEngine::activation_peak_floats`], of every buffer or of the big ones.
-    fn replay_peak(&self, big_only: bool) -> usize {
         let net = self.net;
         let depth = net.depth();
-        let counted = |f: usize| if !big_only || f > self.buffers.big_above { f } else { 0 };
-        let size = |i: usize| counted(self.domain.count(Self::out_level(&net.stages[i])) * net.channels(i));
-        let input_of = |i: usize| {
-            counted(match &net.stages[i] {
-                Stage::Conv { level, conv } => self.domain.count(*level) * conv.cin,
-                Stage::Pool { level, channels } => self.domain.count(*level) * channels,
-            })
+        let size = |i: usize| self.domain.count(Self::out_level(&net.stages[i])) * net.channels(i);
+        let input_of = |i: usize| match &net.stages[i] {
+            Stage::Conv { level, conv } => self.domain.count(*level) * conv.cin,
+            Stage::Pool { level, channels } => self.domain.count(*level) * channels,
         };
         let blocks = self.blocks();
         let dropped = |i: usize| self.dropped_block_of(i);
@@ -626,7 +555,7 @@ impl<'a> CpuEngine<'a> {
         };
         // Forward: x, then every output; a recomputed block's conv output is given back once
         // the next stage has read it.
-        take(&mut live, counted(self.domain.count(0) * 3));
+        take(&mut live, self.domain.count(0) * 3);
         for i in 0..depth {
             take(&mut live, size(i));
             if i > 0 && dropped(i - 1).is_some() {
@@ -662,7 +591,7 @@ impl<'a> CpuEngine<'a> {
                 }
             }
             // The first conv's taps' products, held while its input gradient is made.
-            let prod = counted(self.taps_first_floats(i));
+            let prod = self.taps_first_floats(i);
             take(&mut live, prod);
             take(&mut live, input_of(i)); // the gradient below
             live -= prod;
@@ -677,9 +606,9 @@ impl<'a> CpuEngine<'a> {
         self.buffers.counts().live_high
     }
 
-    /// The most floats the engine's big buffers have held at once so far, live and kept for
-    /// reuse: never above [`CpuEngine::big_peak_floats`] (tested), so the kept buffers add
-    /// nothing to [`CpuEngine::peak_bytes`].
+    /// The most floats the engine's buffers have held at once so far, the big ones kept for
+    /// reuse included: never above [`CpuEngine::activation_peak_floats`] (tested), so the kept
+    /// buffers stay inside [`CpuEngine::peak_bytes`].
     pub fn held_high_water_floats(&self) -> usize {
         self.buffers.counts().held_high
     }
@@ -714,13 +643,6 @@ impl<'a> CpuEngine<'a> {
         Ok(acts)
     }
 
-    /// Give back the big buffers kept for the next step's reuse (up to the plan's peak, see
-    /// [`CpuEngine::peak_bytes`]): for a caller done with this engine's steps that keeps the
-    /// engine, while it allocates other large things.
-    pub fn release_buffers(&self) {
-        self.buffers.release_big();
-    }
-
     fn out_level(stage: &Stage) -> usize {
         match stage {
             Stage::Conv { level, .. } => *level,
@@ -735,7 +657,7 @@ impl<'a> CpuEngine<'a> {
         if rgb.len() != n0 * 3 {
             return Err(Error::Internal(format!("input has {} values, domain needs {}", rgb.len(), n0 * 3)));
         }
-        self.buffers.set_limit(self.big_peak_floats());
+        self.buffers.set_limit(self.activation_peak_floats());
         let mut x = self.buffers.take_overwritten(n0 * 3);
         preprocess(self.net.preprocessing, rgb, &mut x);
         let mut acts: Vec<Vec<f32>> = Vec::new();
@@ -1013,7 +935,7 @@ impl Engine for CpuEngine<'_> {
         preprocess_backward(net.preprocessing, &dx, &mut grad[..dx.len()]);
         self.buffers.give(dx);
         self.buffers.give(x);
-        // The big buffers stay for the next step (within the plan's peak, see `Buffers`).
+        self.buffers.release_big();
         Ok(Loss { total: style + content_loss, per_layer, style, content: content_loss })
     }
 }
@@ -1027,64 +949,46 @@ mod tests {
     }
 
     #[test]
-    fn big_buffers_are_reused_resized_and_kept_within_the_limit() {
-        map_big_allocations(POOL_MAX_FLOATS * std::mem::size_of::<f32>());
+    fn a_big_buffer_is_reused_by_the_next_take_of_its_size_and_the_others_are_freed() {
         let b = Buffers::default();
         let n = 2 * POOL_MAX_FLOATS;
-        b.set_limit(10 * n);
-        let held = |b: &Buffers| b.counts().live + b.counts().kept;
         b.give(b.take(n));
-        assert_eq!(kept_big(&b), 1, "kept within the limit");
-        // A larger take grows the kept buffer (no new one beside it).
-        let v = b.take(2 * n);
-        assert_eq!((v.capacity(), kept_big(&b)), (2 * n, 0));
-        b.give(v);
+        b.give(b.take(2 * n));
+        assert_eq!(kept_big(&b), 1, "taking the 2n buffer freed the n one");
         let (a, c) = (b.take(2 * n), b.take(3 * n));
         b.give(a);
         b.give(c);
-        assert_eq!((kept_big(&b), b.counts().kept), (2, 5 * n));
-        // The same size first: the 2n buffer, the 3n one still kept.
-        let mut w = b.take_overwritten(2 * n);
-        assert_eq!((w.capacity(), kept_big(&b), b.counts().kept), (2 * n, 1, 3 * n));
-        w[3] = 7.0;
-        b.give(w);
-        let w = b.take_overwritten(2 * n);
-        assert_eq!(w[3], 7.0, "a reused buffer for an overwriting caller is not cleared");
-        b.give(w);
-        let w = b.take(2 * n);
-        assert!(w.iter().all(|&x| x == 0.0), "`take` zeroes a reused buffer");
-        b.give(w);
-        // A smaller take shrinks the smallest larger one, in place (glibc: an mremap).
-        let at = b.lock().big.iter().find(|v| v.capacity() == 3 * n).map(|v| v.as_ptr()).unwrap();
-        let u = b.take_overwritten(3 * n - 16);
-        assert_eq!(u.capacity(), 3 * n - 16);
-        #[cfg(all(target_os = "linux", target_env = "gnu"))]
-        assert_eq!(u.as_ptr(), at, "shrunk where it was, its pages kept");
-        let _ = at;
-        assert_eq!(kept_big(&b), 1);
-        b.give(u);
-        // A tighter limit: a take frees kept buffers until everything held fits.
-        b.set_limit(4 * n);
-        let t = b.take(2 * n); // reuses the 2n one; kept 3n - 16 + 2n live > 4n: the other freed
-        assert_eq!((kept_big(&b), b.counts().kept), (0, 0));
-        assert!(held(&b) <= 4 * n);
-        let t2 = b.take(2 * n);
-        b.give(t);
-        b.give(t2);
         assert_eq!(kept_big(&b), 2);
-        let big = b.take(3 * n); // grows one 2n buffer; 3n live + 2n kept > 4n: the other freed
-        assert_eq!((big.capacity(), kept_big(&b)), (3 * n, 0));
-        b.give(big);
+        assert_eq!(b.counts().kept, 5 * n);
+        let w = b.take(2 * n);
+        assert_eq!(w.capacity(), 2 * n, "the 2n buffer reused");
+        assert_eq!(kept_big(&b), 0, "every other big buffer freed by a big take");
+        assert_eq!(b.counts().kept, 0);
+        b.give(w);
+        // The same size: the same allocation, zeroed by `take`.
+        let mut v = b.take(n);
+        let at = v.as_ptr();
+        v[3] = 7.0;
+        b.give(v);
+        let v = b.take(n);
+        assert_eq!(v.as_ptr(), at);
+        assert!(v.iter().all(|&x| x == 0.0));
+        b.give(v);
+        // Any other size: a fresh buffer of the size asked for, the kept one freed.
+        let m = n - 16;
+        let u = b.take_overwritten(m);
+        assert_eq!((u.capacity(), kept_big(&b)), (m, 0));
+        b.give(u);
+        assert_eq!(kept_big(&b), 1);
         b.release_big();
         assert_eq!((kept_big(&b), b.counts().kept), (0, 0));
-        // Small buffers stay pooled.
+        // Small buffers stay pooled across steps.
         b.give(b.take(16));
         b.release_big();
         assert_eq!(b.lock().small.len(), 1);
         let c = b.counts();
         assert_eq!(c.live, 0, "every float given back");
-        // Held at most: the 2n and 3n buffers live at once; kept ones never lift it further
-        // (every take reused or freed them first).
+        // Held at most: the 2n and 3n buffers live at once (kept ones never add to a peak).
         assert_eq!((c.live_high, c.held_high), (5 * n, 5 * n));
     }
 }

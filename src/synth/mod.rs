@@ -762,11 +762,6 @@ pub fn run_with(opts: &Options, progress: &dyn crate::stage::Progress) -> Result
         if k + 1 == plan.len() {
             break;
         }
-        // The buffers this scale's engine keeps for its next step go back before the transfer
-        // and the next engine (both outlive it by a few statements).
-        if let engine_choice::Built::Cpu(c) = &engine {
-            c.release_buffers();
-        }
         // On to the next scale: the texture through the UV layout, fresh Adam moments.
         let (coarse, fine) = (&pres[k], &pres[k + 1]);
         let (cc, fc) = (pyramid::texel_charts(coarse)?, pyramid::texel_charts(fine)?);
